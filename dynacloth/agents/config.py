@@ -1,0 +1,198 @@
+"""Every hyperparameter of a DDPG(+HER)(+demos) run, in one typed, validated dataclass.
+
+Defaults follow the authors' agent code (``jangirrishabh/Overcoming-exploration-from-demos``, branch
+``sofaEnv``), which has two states: an early one (Nov 2018) and the branch head (May 2019). Where they
+differ, the field's docstring says which one is used and why.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import types
+import typing
+from dataclasses import dataclass
+from typing import Any
+
+from dynacloth.replay.her import future_probability
+
+METHODS: tuple[str, ...] = ("ddpg", "ddpg-her", "ddpg-demo", "ddpg-demo-her")
+DEVICES: tuple[str, ...] = ("cpu", "cuda", "auto")
+
+
+@dataclass(frozen=True)
+class DDPGConfig:
+    """Hyperparameters of the agent, its replay and its training schedule."""
+
+    method: str = "ddpg-demo-her"
+    """One of ``ddpg``, ``ddpg-her``, ``ddpg-demo``, ``ddpg-demo-her``: which of HER and demos are on."""
+    seed: int = 0
+    """Run seed: network init, exploration, replay sampling and every episode's env reset seed."""
+
+    hidden_layers: int = 4
+    """Hidden layers of actor and critic. Branch head (early code: 3); the paper says "4 layered"."""
+    hidden_units: int = 256
+    """Units per hidden layer (both code states)."""
+    actor_lr: float = 1e-3
+    """Adam step size of the actor. Early code (head: 1e-5): 1e-5 moves a 4 x 256 net very little in a
+    50-epoch (40 000-update) budget; 1e-3 is the HER/Overcoming-exploration default."""
+    critic_lr: float = 1e-3
+    """Adam step size of the critic, chosen as actor_lr."""
+    gamma: float = 0.98
+    """Discount. Branch head (early code: 0.99); also the usual HER value, matching the head's schedule."""
+    polyak: float = 0.8
+    """Weight on the *target* network in target <- polyak * target + (1 - polyak) * online (baselines'
+    convention; SB3's tau is 1 - polyak). The authors use 0.8 in both code states (baselines: 0.95)."""
+    max_u: float = 1.0
+    """Action bound: actor outputs max_u * tanh(.), the critic sees action / max_u."""
+    action_l2: float = 1.0
+    """Weight of the mean squared (normalised) action penalty inside the actor loss."""
+    clip_return: bool = True
+    """Clip TD targets to [-1 / (1 - gamma), 0], the range of returns of 0/-1 rewards."""
+
+    clip_obs: float = 200.0
+    """Raw observations and goals are clipped to [-clip_obs, clip_obs] before normalising."""
+    norm_eps: float = 0.01
+    """Lower bound on the normaliser's standard deviation."""
+    norm_clip: float = 5.0
+    """Normalised inputs are clipped to [-norm_clip, norm_clip]."""
+
+    buffer_size: int = 1_000_000
+    """Replay capacity in transitions (whole episodes of T steps are kept)."""
+    replay_k: int = 4
+    """HER "future" goals per real goal; a share 1 - 1 / (1 + k) of sampled goals is relabelled."""
+    batch_size: int = 1024
+    """Transitions per update, demonstration rows included."""
+    demo_batch_size: int = 128
+    """Of those, rows drawn from the demonstration buffer (1/8 of the batch) when demos are on."""
+    lambda1: float | None = None
+    """Weight of the Q term (and of the action penalty) in the actor loss; None: 0.001 with demos, 1 without."""
+    lambda2: float | None = None
+    """Weight of the behaviour-cloning sum in the actor loss; None: 0.0078 with demos, 0 without."""
+    q_filter: bool = True
+    """Clone a demo action only where the critic rates it above the policy's action."""
+
+    random_eps: float = 0.3
+    """Probability of replacing a training action by a uniform random one. Early code (head: 0.1): the
+    same value is used without demos, where ddpg-her needs the extra exploration."""
+    noise_eps: float = 0.2
+    """Std of the Gaussian action noise, as a fraction of max_u. Early code (head: 0.1), as random_eps."""
+
+    n_epochs: int = 50
+    """Training epochs."""
+    n_cycles: int = 20
+    """Cycles per epoch; each collects n_rollout_envs episodes, then trains."""
+    n_batches: int = 40
+    """Updates per cycle; the target networks are moved once after them."""
+    n_rollout_envs: int = 1
+    """Training episodes collected side by side per cycle (the authors' rollout batch: 1)."""
+    n_test_rollouts: int = 10
+    """Noise-free test episodes at the end of each epoch; test success is read at their final step."""
+
+    device: str = "cpu"
+    """``cpu``, ``cuda`` or ``auto`` (cuda when available). Small MLPs are usually fastest on cpu."""
+    torch_threads: int | None = None
+    """If set, torch.set_num_threads(value) before training; bitwise resume needs the same count."""
+
+    def __post_init__(self) -> None:
+        _check_types(self)
+        _check_values(self)
+
+    @property
+    def use_her(self) -> bool:
+        return self.method.endswith("her")
+
+    @property
+    def use_demos(self) -> bool:
+        return "demo" in self.method
+
+    @property
+    def future_p(self) -> float:
+        """Share of relabelled goals in every sampled batch (0 without HER)."""
+        return future_probability(self.replay_k) if self.use_her else 0.0
+
+    @property
+    def q_weight(self) -> float:
+        """lambda1 resolved for the method."""
+        if self.lambda1 is not None:
+            return self.lambda1
+        return 0.001 if self.use_demos else 1.0
+
+    @property
+    def bc_weight(self) -> float:
+        """lambda2 resolved for the method (always 0 without demos)."""
+        if not self.use_demos:
+            return 0.0
+        return 0.0078 if self.lambda2 is None else self.lambda2
+
+    @property
+    def agent_batch_size(self) -> int:
+        """Rows drawn from the agent's own buffer in each batch."""
+        return self.batch_size - self.demo_batch_size if self.use_demos else self.batch_size
+
+    def to_dict(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_dict(cls, values: dict[str, Any]) -> DDPGConfig:
+        """Inverse of to_dict; unknown keys raise ValueError."""
+        known = {field.name for field in dataclasses.fields(cls)}
+        unknown = sorted(set(values) - known)
+        if unknown:
+            raise ValueError(f"DDPGConfig has no fields {unknown}")
+        return cls(**values)
+
+
+def _check_types(config: DDPGConfig) -> None:
+    hints = typing.get_type_hints(DDPGConfig)
+    for field in dataclasses.fields(config):
+        value = getattr(config, field.name)
+        allowed = _allowed_types(hints[field.name])
+        # bool is an int subclass and an int is an acceptable float; neither the other way round.
+        ok = any(
+            (isinstance(value, kind) and not (kind is int and isinstance(value, bool)))
+            or (kind is float and isinstance(value, int) and not isinstance(value, bool))
+            for kind in allowed
+        )
+        if not ok:
+            names = " or ".join(kind.__name__ for kind in allowed)
+            raise ValueError(f"DDPGConfig.{field.name} must be {names}, got {value!r}")
+
+
+def _allowed_types(hint: Any) -> tuple[type, ...]:
+    if isinstance(hint, types.UnionType) or typing.get_origin(hint) is typing.Union:
+        return tuple(typing.get_args(hint))
+    return (hint,)
+
+
+def _require(condition: bool, field: str, rule: str, value: object) -> None:
+    if not condition:
+        raise ValueError(f"DDPGConfig.{field} must be {rule}, got {value!r}")
+
+
+def _check_values(c: DDPGConfig) -> None:
+    _require(c.method in METHODS, "method", f"one of {list(METHODS)}", c.method)
+    _require(c.device in DEVICES, "device", f"one of {list(DEVICES)}", c.device)
+    _require(c.seed >= 0, "seed", "non-negative", c.seed)
+    for name in ("hidden_layers", "hidden_units", "buffer_size", "batch_size", "demo_batch_size",
+                 "n_cycles", "n_batches", "n_rollout_envs", "n_test_rollouts"):
+        _require(getattr(c, name) >= 1, name, "at least 1", getattr(c, name))
+    _require(c.n_epochs >= 0, "n_epochs", "non-negative", c.n_epochs)
+    _require(c.replay_k >= 0, "replay_k", "non-negative", c.replay_k)
+    for name in ("actor_lr", "critic_lr", "max_u", "clip_obs", "norm_eps", "norm_clip"):
+        value = getattr(c, name)
+        _require(math.isfinite(value) and value > 0, name, "a positive finite number", value)
+    _require(0.0 < c.gamma < 1.0, "gamma", "in (0, 1)", c.gamma)
+    _require(0.0 <= c.polyak <= 1.0, "polyak", "in [0, 1]", c.polyak)
+    _require(0.0 <= c.random_eps <= 1.0, "random_eps", "in [0, 1]", c.random_eps)
+    for name in ("noise_eps", "action_l2"):
+        value = getattr(c, name)
+        _require(math.isfinite(value) and value >= 0, name, "a non-negative finite number", value)
+    for name in ("lambda1", "lambda2"):
+        value = getattr(c, name)
+        _require(value is None or (math.isfinite(value) and value >= 0), name, "None or non-negative", value)
+    if c.use_demos:
+        _require(c.demo_batch_size < c.batch_size, "demo_batch_size",
+                 f"smaller than batch_size={c.batch_size} (agent rows are needed too)", c.demo_batch_size)
+    if c.torch_threads is not None:
+        _require(c.torch_threads >= 1, "torch_threads", "None or at least 1", c.torch_threads)

@@ -1,0 +1,51 @@
+"""The DDPG(+demos) loss terms, one function each."""
+
+from __future__ import annotations
+
+import torch
+
+
+def td_target(reward: torch.Tensor, next_q: torch.Tensor, gamma: float, clip_return: float) -> torch.Tensor:
+    """r + gamma * Q'(o', g, pi'(o', g)), clipped to [-clip_return, 0] and cut from the graph.
+
+    No done mask: episodes only end by the time limit, so o' is never terminal.
+    """
+    return torch.clamp(reward + gamma * next_q, -clip_return, 0.0).detach()
+
+
+def critic_loss(q: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
+    """Mean squared TD error over the whole batch, demonstration rows included."""
+    return torch.mean(torch.square(target - q))
+
+
+def q_objective(q_pi: torch.Tensor) -> torch.Tensor:
+    """-mean Q(o, g, pi(o, g)): minimising it ascends the critic."""
+    return -torch.mean(q_pi)
+
+
+def action_penalty(pi: torch.Tensor, max_u: float) -> torch.Tensor:
+    """mean((pi / max_u)²) over rows and action dimensions."""
+    return torch.mean(torch.square(pi / max_u))
+
+
+def q_filter_mask(q_demo_action: torch.Tensor, q_policy_action: torch.Tensor) -> torch.Tensor:
+    """1[Q(o, a_demo) > Q(o, pi(o))] per demo row, as a float tensor without gradient."""
+    return (q_demo_action > q_policy_action).detach().to(q_demo_action.dtype)
+
+
+def bc_loss(pi_demo: torch.Tensor, demo_action: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
+    """SUM over demo rows (and action dimensions) of mask * (pi(o) - a_demo)²; a sum, not a mean."""
+    return torch.sum(mask.unsqueeze(-1) * torch.square(pi_demo - demo_action))
+
+
+def actor_loss(
+    q_pi: torch.Tensor,
+    pi: torch.Tensor,
+    bc: torch.Tensor,
+    max_u: float,
+    action_l2: float,
+    q_weight: float,
+    bc_weight: float,
+) -> torch.Tensor:
+    """lambda1 * (-mean Q + action_l2 * mean((pi / max_u)²)) + lambda2 * L_BC."""
+    return q_weight * (q_objective(q_pi) + action_l2 * action_penalty(pi, max_u)) + bc_weight * bc

@@ -1,0 +1,103 @@
+"""Fixed-horizon episodes from goal envs stepped side by side, and the seeds their resets use."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from dynacloth.agents.agent import EnvDims
+from dynacloth.replay.episode import EpisodeBatch
+
+PolicyFn = Callable[[np.ndarray, np.ndarray], np.ndarray]
+"""(observation (N, o), desired_goal (N, g)) -> action (N, a)."""
+
+TRAIN_STREAM, TEST_STREAM, EVAL_STREAM = 0, 1, 2
+"""Seed streams: training episodes, end-of-epoch test episodes, evaluate()'s episodes."""
+
+
+def episode_seed(run_seed: int, stream: int, index: int) -> int:
+    """The env reset seed of episode `index` of a stream: a pure function, so a resumed run
+    resets its envs exactly as the uninterrupted run would have."""
+    return int(np.random.SeedSequence([run_seed, stream, index]).generate_state(1, dtype=np.uint32)[0])
+
+
+def make_reward_fn(env: gym.Env) -> Callable[[np.ndarray, np.ndarray], np.ndarray]:
+    """The env's own compute_reward, on batches (info=None)."""
+    compute_reward = env.unwrapped.compute_reward  # type: ignore[attr-defined]
+
+    def reward_fn(achieved_goal: np.ndarray, desired_goal: np.ndarray) -> np.ndarray:
+        return np.asarray(compute_reward(achieved_goal, desired_goal, None), dtype=np.float32)
+
+    return reward_fn
+
+
+def env_dims(env: gym.Env) -> EnvDims:
+    space = env.observation_space
+    if not isinstance(space, gym.spaces.Dict) or not {"observation", "achieved_goal", "desired_goal"} <= set(
+        space.spaces
+    ):
+        raise ValueError(f"expected a goal env with a Dict observation space, got {space}")
+    if not isinstance(env.action_space, gym.spaces.Box):
+        raise ValueError(f"expected a Box action space, got {env.action_space}")
+    return EnvDims(
+        obs=int(np.prod(space["observation"].shape)),
+        goal=int(np.prod(space["desired_goal"].shape)),
+        action=int(np.prod(env.action_space.shape)),
+    )
+
+
+def env_horizon(env: gym.Env) -> int:
+    """T = env.spec.max_episode_steps; the envs this trains on truncate there and never terminate."""
+    steps = None if env.spec is None else env.spec.max_episode_steps
+    if steps is None or steps < 1:
+        raise ValueError("the env needs a fixed horizon: register it with max_episode_steps")
+    return int(steps)
+
+
+def run_episodes(
+    envs: Sequence[gym.Env],
+    policy: PolicyFn,
+    seeds: Sequence[int],
+    horizon: int,
+    frames: list[Any] | None = None,
+) -> EpisodeBatch:
+    """One episode on each of the first len(seeds) envs, in lockstep; frames collects envs[0]'s renders."""
+    active = list(envs[: len(seeds)])
+    if len(active) != len(seeds):
+        raise ValueError(f"{len(seeds)} seeds for {len(envs)} envs")
+    dims = env_dims(active[0])
+    n = len(active)
+    obs = np.zeros((n, horizon + 1, dims.obs), dtype=np.float32)
+    achieved = np.zeros((n, horizon + 1, dims.goal), dtype=np.float32)
+    desired = np.zeros((n, horizon, dims.goal), dtype=np.float32)
+    actions = np.zeros((n, horizon, dims.action), dtype=np.float32)
+    success = np.zeros((n, horizon), dtype=np.float32)
+
+    def record(i: int, t: int, observation: dict[str, np.ndarray]) -> None:
+        obs[i, t] = np.ravel(observation["observation"])
+        achieved[i, t] = np.ravel(observation["achieved_goal"])
+        if t < horizon:
+            desired[i, t] = np.ravel(observation["desired_goal"])
+
+    for i, (env, seed) in enumerate(zip(active, seeds, strict=True)):
+        observation, _ = env.reset(seed=int(seed))
+        record(i, 0, observation)
+    if frames is not None:
+        frames.append(active[0].render())
+    for t in range(horizon):
+        actions[:, t] = policy(obs[:, t], desired[:, t])
+        for i, env in enumerate(active):
+            observation, _, terminated, truncated, info = env.step(actions[i, t])
+            if terminated or truncated != (t == horizon - 1):
+                raise RuntimeError(
+                    f"episode ended at step {t + 1} of {horizon} (terminated={terminated}, "
+                    f"truncated={truncated}); the agent needs fixed-horizon episodes"
+                )
+            record(i, t + 1, observation)
+            success[i, t] = float(info["is_success"])
+        if frames is not None:
+            frames.append(active[0].render())
+    return EpisodeBatch(obs=obs, achieved_goal=achieved, desired_goal=desired, action=actions, is_success=success)
