@@ -1,6 +1,9 @@
-"""The DDPG(+HER)(+demos) agent: config, networks, normaliser, losses (torch; no MuJoCo)."""
+"""The DDPG(+HER)(+demos) agent (torch; no MuJoCo).
 
-from dynacloth.agents.agent import DDPGAgent, EnvDims, UpdateStats
+Only the config is re-exported here, so that the CLI can build its parsers without importing torch
+(an optional dependency); the agent is ``dynacloth.agents.agent.DDPGAgent``.
+"""
+
 from dynacloth.agents.config import METHODS, DDPGConfig
 
-__all__ = ["METHODS", "DDPGAgent", "DDPGConfig", "EnvDims", "UpdateStats"]
+__all__ = ["METHODS", "DDPGConfig"]

@@ -66,7 +66,7 @@ class DDPGConfig:
     demo_batch_size: int = 128
     """Of those, rows drawn from the demonstration buffer (1/8 of the batch) when demos are on."""
     lambda1: float | None = None
-    """Weight of the Q term (and of the action penalty) in the actor loss; None: 0.001 with demos, 1 without."""
+    """Weight of the Q term and action penalty in the actor loss; None: 0.001 with demos, 1 without."""
     lambda2: float | None = None
     """Weight of the behaviour-cloning sum in the actor loss; None: 0.0078 with demos, 0 without."""
     q_filter: bool = True
@@ -174,8 +174,17 @@ def _check_values(c: DDPGConfig) -> None:
     _require(c.method in METHODS, "method", f"one of {list(METHODS)}", c.method)
     _require(c.device in DEVICES, "device", f"one of {list(DEVICES)}", c.device)
     _require(c.seed >= 0, "seed", "non-negative", c.seed)
-    for name in ("hidden_layers", "hidden_units", "buffer_size", "batch_size", "demo_batch_size",
-                 "n_cycles", "n_batches", "n_rollout_envs", "n_test_rollouts"):
+    for name in (
+        "hidden_layers",
+        "hidden_units",
+        "buffer_size",
+        "batch_size",
+        "demo_batch_size",
+        "n_cycles",
+        "n_batches",
+        "n_rollout_envs",
+        "n_test_rollouts",
+    ):
         _require(getattr(c, name) >= 1, name, "at least 1", getattr(c, name))
     _require(c.n_epochs >= 0, "n_epochs", "non-negative", c.n_epochs)
     _require(c.replay_k >= 0, "replay_k", "non-negative", c.replay_k)
@@ -192,7 +201,11 @@ def _check_values(c: DDPGConfig) -> None:
         value = getattr(c, name)
         _require(value is None or (math.isfinite(value) and value >= 0), name, "None or non-negative", value)
     if c.use_demos:
-        _require(c.demo_batch_size < c.batch_size, "demo_batch_size",
-                 f"smaller than batch_size={c.batch_size} (agent rows are needed too)", c.demo_batch_size)
+        _require(
+            c.demo_batch_size < c.batch_size,
+            "demo_batch_size",
+            f"smaller than batch_size={c.batch_size} (agent rows are needed too)",
+            c.demo_batch_size,
+        )
     if c.torch_threads is not None:
         _require(c.torch_threads >= 1, "torch_threads", "None or at least 1", c.torch_threads)

@@ -20,8 +20,15 @@ def mlp(in_size: int, hidden_layers: int, hidden_units: int, out_size: int) -> n
 class Actor(nn.Module):
     """pi(o, g) = max_u * tanh(MLP([o, g])), with o and g already normalised."""
 
-    def __init__(self, obs_dim: int, goal_dim: int, action_dim: int, hidden_layers: int,
-                 hidden_units: int, max_u: float) -> None:
+    def __init__(
+        self,
+        obs_dim: int,
+        goal_dim: int,
+        action_dim: int,
+        hidden_layers: int,
+        hidden_units: int,
+        max_u: float,
+    ) -> None:
         super().__init__()
         self.max_u = max_u
         self.net = mlp(obs_dim + goal_dim, hidden_layers, hidden_units, action_dim)
@@ -33,8 +40,15 @@ class Actor(nn.Module):
 class Critic(nn.Module):
     """Q(o, g, a) = MLP([o, g, a / max_u]) -> (B,), with o and g already normalised."""
 
-    def __init__(self, obs_dim: int, goal_dim: int, action_dim: int, hidden_layers: int,
-                 hidden_units: int, max_u: float) -> None:
+    def __init__(
+        self,
+        obs_dim: int,
+        goal_dim: int,
+        action_dim: int,
+        hidden_layers: int,
+        hidden_units: int,
+        max_u: float,
+    ) -> None:
         super().__init__()
         self.max_u = max_u
         self.net = mlp(obs_dim + goal_dim + action_dim, hidden_layers, hidden_units, 1)

@@ -1,0 +1,5 @@
+"""The paper's three cloth tasks as Gymnasium goal environments."""
+
+from dynacloth.envs.registration import TASKS, TaskEntry, register_all, resolve_task_id, task_entry
+
+__all__ = ["TASKS", "TaskEntry", "register_all", "resolve_task_id", "task_entry"]

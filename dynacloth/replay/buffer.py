@@ -51,7 +51,9 @@ class EpisodeReplayBuffer:
             )
         for key, target, source in zip(EPISODE_KEYS, self._storage, episodes, strict=True):
             if target.shape[1:] != np.shape(source)[1:]:
-                raise ValueError(f"'{key}' has shape {np.shape(source)[1:]} per episode, buffer holds {target.shape[1:]}")
+                raise ValueError(
+                    f"'{key}' has shape {np.shape(source)[1:]} per episode, buffer holds {target.shape[1:]}"
+                )
         slots = (self._next + np.arange(episodes.n_episodes)) % self.max_episodes
         for target, source in zip(self._storage, episodes, strict=True):
             target[slots] = source
@@ -73,8 +75,13 @@ class EpisodeReplayBuffer:
     def state_dict(self) -> dict[str, object]:
         """Filled contents and write position, as plain arrays and ints."""
         arrays = {} if self._storage is None else dict(zip(EPISODE_KEYS, self.episodes(), strict=True))
-        return {"horizon": self.horizon, "max_episodes": self.max_episodes, "size": self._size,
-                "next": self._next, "arrays": arrays}
+        return {
+            "horizon": self.horizon,
+            "max_episodes": self.max_episodes,
+            "size": self._size,
+            "next": self._next,
+            "arrays": arrays,
+        }
 
     def load_state_dict(self, state: dict[str, object]) -> None:
         if state["horizon"] != self.horizon or state["max_episodes"] != self.max_episodes:

@@ -39,14 +39,22 @@ class EpisodeBatch(NamedTuple):
 def validate_episode_batch(batch: EpisodeBatch, source: str = "episode batch") -> EpisodeBatch:
     """Check shapes, dtypes and finiteness; return a float32 copy. Raises ValueError naming the key."""
     arrays = {key: np.asarray(getattr(batch, key)) for key in EPISODE_KEYS}
-    for key, ndim in (("obs", 3), ("achieved_goal", 3), ("desired_goal", 3), ("action", 3), ("is_success", 2)):
+    for key, ndim in (
+        ("obs", 3),
+        ("achieved_goal", 3),
+        ("desired_goal", 3),
+        ("action", 3),
+        ("is_success", 2),
+    ):
         if arrays[key].ndim != ndim:
             raise ValueError(f"{source}: '{key}' must have {ndim} dimensions, got shape {arrays[key].shape}")
         if arrays[key].dtype.kind not in "fiub":
             raise ValueError(f"{source}: '{key}' must be numeric, got dtype {arrays[key].dtype}")
     n_episodes, horizon = arrays["action"].shape[:2]
     if n_episodes == 0 or horizon == 0:
-        raise ValueError(f"{source}: needs at least one episode of at least one step, got {n_episodes} x {horizon}")
+        raise ValueError(
+            f"{source}: needs at least one episode of at least one step, got {n_episodes} x {horizon}"
+        )
     expected_lead = {
         "obs": (n_episodes, horizon + 1),
         "achieved_goal": (n_episodes, horizon + 1),

@@ -100,4 +100,6 @@ def run_episodes(
             success[i, t] = float(info["is_success"])
         if frames is not None:
             frames.append(active[0].render())
-    return EpisodeBatch(obs=obs, achieved_goal=achieved, desired_goal=desired, action=actions, is_success=success)
+    return EpisodeBatch(
+        obs=obs, achieved_goal=achieved, desired_goal=desired, action=actions, is_success=success
+    )

@@ -1,0 +1,151 @@
+"""The ``train`` and ``evaluate`` sub-commands, added to the CLI's argparse subparsers.
+
+Each parser sets ``func``: a handler taking the parsed namespace and returning an exit code.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+from dynacloth.agents.config import METHODS, DDPGConfig
+from dynacloth.replay.episode import EpisodeBatch
+
+DEFAULT_DEMO_EPISODES = 20
+"""Demonstrations recorded when a demo method runs without --demos (the paper's 20)."""
+
+
+def add_train_parser(subparsers: Any) -> argparse.ArgumentParser:
+    parser = subparsers.add_parser(
+        "train",
+        help="train a DDPG(+HER)(+demos) agent on a task",
+        description="Train an agent; writes params.json, progress.csv, checkpoints and policies to --out.",
+    )
+    parser.add_argument("--task", required=True, help="task name (e.g. diagonal-fold) or a gym id with '/'")
+    parser.add_argument("--method", choices=METHODS, default="ddpg-demo-her")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--epochs", type=int, default=DDPGConfig.n_epochs)
+    parser.add_argument("--out", type=Path, required=True, help="run directory")
+    parser.add_argument(
+        "--observed-points",
+        type=int,
+        default=None,
+        help="cloth nodes in the observation (passed to the env as observed_points)",
+    )
+    parser.add_argument("--demos", type=Path, default=None, help="demonstration .npz (demo methods)")
+    parser.add_argument("--resume", action="store_true", help="continue the run in --out from its checkpoint")
+    parser.add_argument("--n-rollout-envs", type=int, default=DDPGConfig.n_rollout_envs)
+    parser.add_argument("--device", choices=("cpu", "cuda", "auto"), default=DDPGConfig.device)
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    parser.set_defaults(func=run_train)
+    return parser
+
+
+def add_evaluate_parser(subparsers: Any) -> argparse.ArgumentParser:
+    parser = subparsers.add_parser(
+        "evaluate",
+        help="measure a trained policy's success rate",
+        description="Run a trained run's policy without noise; print its success rate with a 95% interval.",
+    )
+    parser.add_argument("run_dir", type=Path)
+    parser.add_argument("--episodes", type=int, default=100)
+    parser.add_argument("--video", type=Path, default=None, help="write an .mp4 of the first episodes")
+    parser.add_argument("--video-episodes", type=int, default=3)
+    parser.add_argument("--policy", choices=("best", "last"), default="best")
+    parser.add_argument("--seed", type=int, default=None, help="evaluation seed (default: the run's)")
+    parser.set_defaults(func=run_evaluate)
+    return parser
+
+
+def resolve_env_id(task: str) -> str:
+    """A raw gym id (containing '/') as is; otherwise dynacloth.envs.resolve_task_id(task)."""
+    if "/" in task:
+        return task
+    from dynacloth.envs import resolve_task_id  # lazy: the envs pull in MuJoCo
+
+    return resolve_task_id(task)
+
+
+def default_demos(env_id: str, env_kwargs: dict[str, Any], seed: int) -> EpisodeBatch | Path:
+    """dynacloth.demos.record_default_demos(...) if the demonstrators provide it; ValueError if not."""
+    try:
+        from dynacloth.demos import record_default_demos  # type: ignore[attr-defined]
+    except ImportError as error:
+        raise ValueError(
+            f"no scripted demonstrator is available for {env_id} ({error}); "
+            "pass --demos PATH to a demonstration .npz"
+        ) from error
+    recorded = record_default_demos(env_id, env_kwargs, n_episodes=DEFAULT_DEMO_EPISODES, seed=seed)
+    if isinstance(recorded, EpisodeBatch | str | Path):
+        return Path(recorded) if isinstance(recorded, str) else recorded
+    if isinstance(recorded, Mapping):
+        return EpisodeBatch(**{key: recorded[key] for key in EpisodeBatch._fields})
+    raise ValueError(f"record_default_demos returned {type(recorded).__name__}, not demonstrations")
+
+
+def run_train(args: argparse.Namespace) -> int:
+    # Lazy imports keep `dynacloth --help` from loading torch.
+    from dynacloth.training.checkpoint import CHECKPOINT_FILE
+    from dynacloth.training.train import train
+
+    try:
+        config = DDPGConfig(
+            method=args.method,
+            seed=args.seed,
+            n_epochs=args.epochs,
+            n_rollout_envs=args.n_rollout_envs,
+            device=args.device,
+        )
+        if args.demos is not None and not config.use_demos:
+            raise ValueError(f"--demos was given, but method {config.method} uses no demonstrations")
+        env_id = resolve_env_id(args.task)
+        env_kwargs = {} if args.observed_points is None else {"observed_points": args.observed_points}
+        demos: EpisodeBatch | Path | None = None
+        resuming = args.resume and (args.out / CHECKPOINT_FILE).exists()
+        if config.use_demos and not resuming:
+            demos = args.demos if args.demos is not None else default_demos(env_id, env_kwargs, args.seed)
+        result = train(
+            env_id,
+            config,
+            args.out,
+            env_kwargs=env_kwargs,
+            demos=demos,
+            resume=args.resume,
+            progress_bar=not args.no_progress,
+        )
+    except (ValueError, FileExistsError, FileNotFoundError) as error:
+        print(f"dynacloth train: error: {error}", file=sys.stderr)
+        return 2
+    last = result.progress[-1]["test/success_rate"] if result.progress else float("nan")
+    print(
+        f"{result.run_dir}: {len(result.progress)} epochs, last test success {last:.2f}, "
+        f"best {result.best_success_rate:.2f}"
+    )
+    return 0
+
+
+def run_evaluate(args: argparse.Namespace) -> int:
+    from dynacloth.training.evaluate import evaluate
+
+    try:
+        result = evaluate(
+            args.run_dir,
+            args.episodes,
+            video_path=args.video,
+            policy=args.policy,
+            video_episodes=args.video_episodes,
+            seed=args.seed,
+        )
+    except (ValueError, FileNotFoundError) as error:
+        print(f"dynacloth evaluate: error: {error}", file=sys.stderr)
+        return 2
+    print(
+        f"success {result.success_rate:.3f} (95% CI {result.ci_low:.3f}-{result.ci_high:.3f}) "
+        f"over {result.episodes} episodes with {result.policy_file.name}"
+    )
+    if result.video_path is not None:
+        print(f"video: {result.video_path}")
+    return 0

@@ -1,0 +1,120 @@
+"""evaluate(): a trained run's policy, noise-free, over fresh episodes; success with a Wilson interval."""
+
+from __future__ import annotations
+
+import math
+import os
+import warnings
+from pathlib import Path
+from typing import Any, NamedTuple
+
+import gymnasium as gym
+import numpy as np
+
+from dynacloth.training.checkpoint import BEST_POLICY_FILE, LAST_POLICY_FILE, load_policy
+from dynacloth.training.rollout import EVAL_STREAM, env_horizon, episode_seed, run_episodes
+from dynacloth.training.run_info import read_params
+
+Z_95 = 1.959963984540054
+"""Two-sided 95 % standard normal quantile."""
+
+
+class EvalResult(NamedTuple):
+    success_rate: float
+    ci_low: float
+    """Lower end of the Wilson 95 % interval."""
+    ci_high: float
+    """Upper end of the Wilson 95 % interval."""
+    episodes: int
+    policy_file: Path
+    video_path: Path | None
+    """Where the video was written; None if none was asked for or the env cannot render."""
+
+
+def wilson_interval(successes: int, trials: int, z: float = Z_95) -> tuple[float, float]:
+    """Wilson score interval for a binomial proportion; (0, 1) for zero trials."""
+    if trials == 0:
+        return 0.0, 1.0
+    p = successes / trials
+    denominator = 1.0 + z * z / trials
+    centre = (p + z * z / (2 * trials)) / denominator
+    half = z / denominator * math.sqrt(p * (1 - p) / trials + z * z / (4 * trials * trials))
+    return max(0.0, centre - half), min(1.0, centre + half)
+
+
+def evaluate(
+    run_dir: str | os.PathLike[str],
+    episodes: int,
+    video_path: str | os.PathLike[str] | None = None,
+    policy: str = "best",
+    video_episodes: int = 3,
+    seed: int | None = None,
+) -> EvalResult:
+    """Run `episodes` noise-free episodes of run_dir's best (falling back to last) or last policy.
+
+    Reset seeds come from a stream of their own, so these episodes differ from training and test ones;
+    seed defaults to the run's seed. With video_path, the first video_episodes episodes are recorded.
+    """
+    run_dir = Path(run_dir)
+    if episodes < 1:
+        raise ValueError(f"episodes must be at least 1, got {episodes}")
+    policy_file = _policy_file(run_dir, policy)
+    params = read_params(run_dir)
+    agent, _ = load_policy(policy_file)
+    seed = agent.config.seed if seed is None else seed
+    env, frames = _make_env(params["env_id"], params["env_kwargs"], video_path is not None)
+    try:
+        horizon = env_horizon(env)
+        successes = 0
+        for index in range(episodes):
+            recording = frames if index < video_episodes else None
+            batch = run_episodes(
+                [env], agent.act, [episode_seed(seed, EVAL_STREAM, index)], horizon, recording
+            )
+            successes += int(batch.is_success[0, -1])
+    finally:
+        env.close()
+    written = _write_video(Path(video_path), frames, env) if video_path is not None and frames else None
+    low, high = wilson_interval(successes, episodes)
+    return EvalResult(successes / episodes, low, high, episodes, policy_file, written)
+
+
+def _policy_file(run_dir: Path, policy: str) -> Path:
+    if policy not in ("best", "last"):
+        raise ValueError(f"policy must be 'best' or 'last', got {policy!r}")
+    names = (BEST_POLICY_FILE, LAST_POLICY_FILE) if policy == "best" else (LAST_POLICY_FILE,)
+    for name in names:
+        if (run_dir / name).is_file():
+            return run_dir / name
+    raise FileNotFoundError(f"{run_dir} holds no {' or '.join(names)}: has it finished an epoch?")
+
+
+def _make_env(env_id: str, env_kwargs: dict[str, Any], want_video: bool) -> tuple[gym.Env, list[Any] | None]:
+    """The env, and a frame list when a video is wanted and the env renders rgb_array frames."""
+    if not want_video:
+        return gym.make(env_id, **env_kwargs), None
+    try:
+        env = gym.make(env_id, render_mode="rgb_array", **env_kwargs)
+    except (TypeError, ValueError, gym.error.Error) as error:
+        warnings.warn(f"{env_id} cannot render rgb_array frames ({error}); no video is written", stacklevel=3)
+        return gym.make(env_id, **env_kwargs), None
+    try:
+        env.reset(seed=0)
+        frame = env.render()
+    except Exception as error:  # rendering backends fail in many ways (no GL context, no display...)
+        warnings.warn(f"rendering {env_id} failed ({error!r}); no video is written", stacklevel=3)
+        env.close()
+        return gym.make(env_id, **env_kwargs), None
+    if not isinstance(frame, np.ndarray) or frame.ndim != 3:
+        warnings.warn(f"{env_id} render() gave no rgb_array frame; no video is written", stacklevel=3)
+        return env, None
+    return env, []
+
+
+def _write_video(path: Path, frames: list[Any], env: gym.Env) -> Path:
+    import imageio.v2 as imageio
+
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fps = int(env.metadata.get("render_fps") or 30)
+    imageio.mimsave(path, [np.asarray(frame, dtype=np.uint8) for frame in frames], fps=fps)
+    return path

@@ -1,0 +1,183 @@
+"""train(): a run directory with params.json, progress.csv, TensorBoard scalars, checkpoints and policies."""
+
+from __future__ import annotations
+
+import math
+import os
+from pathlib import Path
+from typing import Any, NamedTuple
+
+import gymnasium as gym
+import numpy as np
+import torch
+from tqdm import tqdm
+
+from dynacloth.agents.agent import DDPGAgent
+from dynacloth.agents.config import DDPGConfig
+from dynacloth.replay.buffer import EpisodeReplayBuffer
+from dynacloth.replay.demos import load_demos, save_demos
+from dynacloth.replay.episode import EpisodeBatch, validate_episode_batch
+from dynacloth.training.checkpoint import (
+    BEST_POLICY_FILE,
+    CHECKPOINT_FILE,
+    LAST_POLICY_FILE,
+    restore_checkpoint,
+    save_checkpoint,
+    save_policy,
+)
+from dynacloth.training.logger import PROGRESS_FILE, RunLogger, read_progress, truncate_progress
+from dynacloth.training.loop import Trainer
+from dynacloth.training.rollout import env_dims, env_horizon, make_reward_fn
+from dynacloth.training.run_info import read_params, write_params
+
+DEMOS_FILE = "demos.npz"
+RESUME_MAY_CHANGE = ("n_epochs", "device", "torch_threads")
+"""Config fields a resumed run may set differently from the run it continues."""
+
+
+class TrainResult(NamedTuple):
+    run_dir: Path
+    progress: list[dict[str, float]]
+    """progress.csv's rows, one per epoch, earlier (resumed-from) epochs included."""
+    best_success_rate: float
+
+
+def train(
+    env_id: str,
+    config: DDPGConfig,
+    out_dir: str | os.PathLike[str],
+    env_kwargs: dict[str, Any] | None = None,
+    demos: EpisodeBatch | str | os.PathLike[str] | None = None,
+    resume: bool = False,
+    progress_bar: bool = True,
+) -> TrainResult:
+    """Train config.method on gym.make(env_id, **env_kwargs) for config.n_epochs epochs into out_dir.
+
+    demos (an EpisodeBatch or a path to a demonstration .npz) is required by the demo methods and is
+    copied into the run directory. With resume=True, a run directory holding a checkpoint continues from
+    it, with that run's demos, exactly as if it had never stopped; without a checkpoint it starts afresh.
+    """
+    run_dir = Path(out_dir)
+    run_dir.mkdir(parents=True, exist_ok=True)
+    env_kwargs = dict(env_kwargs or {})
+    resuming = resume and (run_dir / CHECKPOINT_FILE).exists()
+    if (run_dir / CHECKPOINT_FILE).exists() and not resume:
+        raise FileExistsError(f"{run_dir} already holds a run: resume it or choose another output directory")
+    if resuming:
+        demos_source = _check_resumable(run_dir, config, env_id, env_kwargs)
+        demo_batch = load_demos(run_dir / DEMOS_FILE) if config.use_demos else None
+    else:
+        demo_batch, demos_source = _resolve_demos(config, demos)
+
+    if config.torch_threads is not None:
+        torch.set_num_threads(config.torch_threads)
+    torch.manual_seed(config.seed)
+    envs = [gym.make(env_id, **env_kwargs) for _ in range(config.n_rollout_envs)]
+    logger: RunLogger | None = None
+    try:
+        trainer = _build_trainer(config, envs, demo_batch)
+        if resuming:
+            start, best = restore_checkpoint(run_dir, trainer.agent, trainer.buffer, trainer.rngs)
+            truncate_progress(run_dir / PROGRESS_FILE, keep_epochs=start)
+        else:
+            start, best = 0, -math.inf
+            truncate_progress(run_dir / PROGRESS_FILE, keep_epochs=0)
+            if demo_batch is not None:
+                save_demos(run_dir / DEMOS_FILE, demo_batch)
+                # Demonstrations shape the normaliser too, relabelled like everything else.
+                trainer.update_normalisers(demo_batch)
+        write_params(run_dir, config, env_id, env_kwargs, demos_source)
+        logger = RunLogger(run_dir)
+        best = _run_epochs(trainer, logger, run_dir, start, best, progress_bar)
+    finally:
+        for env in envs:
+            env.close()
+        if logger is not None:
+            logger.close()
+    return TrainResult(run_dir, read_progress(run_dir / PROGRESS_FILE), best)
+
+
+def _run_epochs(
+    trainer: Trainer, logger: RunLogger, run_dir: Path, start: int, best: float, progress_bar: bool
+) -> float:
+    n_epochs = trainer.config.n_epochs
+    bar = tqdm(range(start, n_epochs), initial=start, total=n_epochs, desc="epochs", disable=not progress_bar)
+    for epoch in bar:
+        metrics = trainer.run_epoch(epoch)
+        success = metrics["test/success_rate"]
+        bar.set_postfix(test_success=f"{success:.2f}", best=f"{max(best, success):.2f}")
+        # Order matters for a kill at any point: the CSV row first (a resume drops rows past the
+        # checkpoint), policies next, the checkpoint last.
+        logger.log_epoch(metrics)
+        save_policy(run_dir / LAST_POLICY_FILE, trainer.agent, epoch, success)
+        if success >= best:
+            best = success
+            save_policy(run_dir / BEST_POLICY_FILE, trainer.agent, epoch, success)
+        rngs = trainer.rngs
+        save_checkpoint(run_dir, epoch + 1, trainer.agent, trainer.buffer, rngs, best)
+    bar.close()
+    return best
+
+
+def _build_trainer(config: DDPGConfig, envs: list[gym.Env], demos: EpisodeBatch | None) -> Trainer:
+    dims, horizon = env_dims(envs[0]), env_horizon(envs[0])
+    demo_buffer = None
+    if demos is not None:
+        demo_dims = (demos.obs.shape[-1], demos.desired_goal.shape[-1], demos.action.shape[-1])
+        if demos.horizon != horizon or demo_dims != tuple(dims):
+            raise ValueError(
+                f"demonstrations have T={demos.horizon} and (obs, goal, action) sizes {demo_dims}; "
+                f"the env has T={horizon} and {tuple(dims)}"
+            )
+        demo_buffer = EpisodeReplayBuffer.from_episodes(demos)
+    return Trainer(
+        config=config,
+        envs=envs,
+        horizon=horizon,
+        reward_fn=make_reward_fn(envs[0]),
+        agent=DDPGAgent(config, dims),
+        buffer=EpisodeReplayBuffer(config.buffer_size, horizon),
+        demo_buffer=demo_buffer,
+        rngs={
+            "explore": np.random.default_rng([config.seed, 0]),
+            "sample": np.random.default_rng([config.seed, 1]),
+        },
+    )
+
+
+def _resolve_demos(
+    config: DDPGConfig, demos: EpisodeBatch | str | os.PathLike[str] | None
+) -> tuple[EpisodeBatch | None, str | None]:
+    """(validated demos or None, where they came from, for params.json)."""
+    if not config.use_demos:
+        if demos is not None:
+            raise ValueError(f"method '{config.method}' uses no demonstrations, but demos were given")
+        return None, None
+    if demos is None:
+        raise ValueError(
+            f"method '{config.method}' needs demonstrations: pass demos (a batch or an .npz path)"
+        )
+    if isinstance(demos, EpisodeBatch):
+        return validate_episode_batch(demos, source="demos"), "<in-memory EpisodeBatch>"
+    return load_demos(demos), str(Path(demos).resolve())
+
+
+def _check_resumable(
+    run_dir: Path, config: DDPGConfig, env_id: str, env_kwargs: dict[str, Any]
+) -> str | None:
+    """Raise ValueError unless config and env match the run being resumed; return its demos source."""
+    params = read_params(run_dir)
+    stored = params["config"]
+    changed = sorted(
+        name
+        for name, value in config.to_dict().items()
+        if name not in RESUME_MAY_CHANGE and stored.get(name) != value
+    )
+    if changed:
+        raise ValueError(f"cannot resume {run_dir}: config fields {changed} differ from the checkpointed run")
+    if params["env_id"] != env_id or params["env_kwargs"] != env_kwargs:
+        raise ValueError(
+            f"cannot resume {run_dir}: it trained on {params['env_id']} {params['env_kwargs']}, "
+            f"not {env_id} {env_kwargs}"
+        )
+    return params["demos"]
