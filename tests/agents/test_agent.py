@@ -1,6 +1,7 @@
 import copy
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -152,4 +153,4 @@ def test_layering_agents_do_not_import_mujoco_and_replay_does_not_import_torch()
         "import dynacloth.agents.agent; assert 'mujoco' not in sys.modules, 'agents imported mujoco'\n"
         "import dynacloth.training.commands"
     )
-    subprocess.run([sys.executable, "-c", code], check=True)
+    subprocess.run([sys.executable, "-c", code], check=True, cwd=Path(__file__).parents[2])

@@ -106,11 +106,11 @@ def test_pickle_and_deepcopy_continue_identically(env_id: str) -> None:
     for _ in range(5):
         env.step(env.action_space.sample())
     action = env.action_space.sample()
-    for clone in (pickle.loads(pickle.dumps(env)), copy.deepcopy(env)):
+    for duplicate in (lambda e: pickle.loads(pickle.dumps(e)), copy.deepcopy):
+        clone = duplicate(env)
         expected = env.step(action)[0]["observation"]
         got = clone.step(action)[0]["observation"]
         np.testing.assert_array_equal(expected, got)
-        env = clone
 
 
 @pytest.mark.parametrize("env_id", [t.env_id for t in TASKS])
