@@ -13,7 +13,7 @@ import gymnasium as gym
 import numpy as np
 
 from dynacloth.agents.config import DDPGConfig
-from dynacloth.replay.episode import EpisodeBatch
+from dynacloth.replay.episode import EpisodeBatch, concatenate_episodes
 
 ENV_ID = "dynacloth-test/PointReach-v0"
 HORIZON = 20
@@ -99,7 +99,7 @@ def record_demos(n_episodes: int, seed: int, noise: float = 0.1) -> EpisodeBatch
     seeds = [int(s) for s in rng.integers(0, 2**31, size=n_episodes)]
     batches = [run_episodes([env], reach, [s], HORIZON) for s in seeds]
     env.close()
-    return EpisodeBatch(*(np.concatenate(arrays) for arrays in zip(*batches, strict=True)))
+    return concatenate_episodes(batches)
 
 
 def tiny_config(**overrides: Any) -> DDPGConfig:

@@ -91,8 +91,10 @@ class DDPGConfig:
 
     device: str = "cpu"
     """``cpu``, ``cuda`` or ``auto`` (cuda when available). Small MLPs are usually fastest on cpu."""
-    torch_threads: int | None = None
-    """If set, torch.set_num_threads(value) before training; bitwise resume needs the same count."""
+    torch_threads: int | None = 1
+    """torch.set_num_threads(value) before training (None: leave torch's default). 1 by default: on a
+    2-core machine shared with env stepping or other runs, 2 threads made a 4 x 256 update 16x slower
+    (1.0 s vs 63 ms); bitwise-identical resumes need the same count."""
 
     def __post_init__(self) -> None:
         _check_types(self)

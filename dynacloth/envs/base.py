@@ -187,6 +187,13 @@ class ClothGoalEnv(gym.Env[Observation, np.ndarray]):
             self._renderer.close()
             self._renderer = None
 
+    @property
+    def workspace(self) -> Workspace:
+        """The box the grippers are confined to in the current episode."""
+        if self._workspace is None:
+            raise RuntimeError("the workspace is drawn at reset(); call reset() first")
+        return self._workspace
+
     # ------------------------------------------------------------------ helpers
     def _validate_action(self, action: np.ndarray) -> np.ndarray:
         array = np.asarray(action, dtype=np.float64)

@@ -2,7 +2,7 @@
 
 from dynacloth.replay.buffer import EpisodeReplayBuffer
 from dynacloth.replay.demos import load_demos, save_demos
-from dynacloth.replay.episode import EPISODE_KEYS, EpisodeBatch, validate_episode_batch
+from dynacloth.replay.episode import EPISODE_KEYS, EpisodeBatch, concatenate_episodes, validate_episode_batch
 from dynacloth.replay.her import (
     HerIndices,
     RewardFn,
@@ -21,6 +21,7 @@ __all__ = [
     "HerIndices",
     "RewardFn",
     "TransitionBatch",
+    "concatenate_episodes",
     "concatenate_transitions",
     "future_probability",
     "gather_transitions",

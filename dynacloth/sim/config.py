@@ -108,8 +108,8 @@ class GripperConfig:
 
     radius: float = 0.012
     """Radius of the rendered sphere (m); it does not collide with anything."""
-    max_speed: float = 1.0
-    """Speed (m/s) that an action component of +-1 commands along each axis."""
+    max_speed: float = 2.0
+    """Speed (m/s) that an action component of +-1 commands along each axis; a swing needs 1-2 m/s."""
     grasp_radius: float = 0.03
     """A grip attaches the nearest cloth node only if it is this close to the sphere centre (m)."""
     grasp_timeconst: float = 0.008

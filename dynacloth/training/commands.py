@@ -39,6 +39,9 @@ def add_train_parser(subparsers: Any) -> argparse.ArgumentParser:
     parser.add_argument("--resume", action="store_true", help="continue the run in --out from its checkpoint")
     parser.add_argument("--n-rollout-envs", type=int, default=DDPGConfig.n_rollout_envs)
     parser.add_argument("--device", choices=("cpu", "cuda", "auto"), default=DDPGConfig.device)
+    parser.add_argument(
+        "--torch-threads", type=int, default=DDPGConfig.torch_threads, help="torch CPU threads"
+    )
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     parser.set_defaults(func=run_train)
     return parser
@@ -86,19 +89,25 @@ def default_demos(env_id: str, env_kwargs: dict[str, Any], seed: int) -> Episode
     raise ValueError(f"record_default_demos returned {type(recorded).__name__}, not demonstrations")
 
 
+def config_from_args(args: argparse.Namespace) -> DDPGConfig:
+    """The paper's defaults with the command line's method, seed, epochs, rollout envs and device."""
+    return DDPGConfig(
+        method=args.method,
+        seed=args.seed,
+        n_epochs=args.epochs,
+        n_rollout_envs=args.n_rollout_envs,
+        device=args.device,
+        torch_threads=args.torch_threads,
+    )
+
+
 def run_train(args: argparse.Namespace) -> int:
     # Lazy imports keep `dynacloth --help` from loading torch.
     from dynacloth.training.checkpoint import CHECKPOINT_FILE
     from dynacloth.training.train import train
 
     try:
-        config = DDPGConfig(
-            method=args.method,
-            seed=args.seed,
-            n_epochs=args.epochs,
-            n_rollout_envs=args.n_rollout_envs,
-            device=args.device,
-        )
+        config = config_from_args(args)
         if args.demos is not None and not config.use_demos:
             raise ValueError(f"--demos was given, but method {config.method} uses no demonstrations")
         env_id = resolve_env_id(args.task)

@@ -13,7 +13,7 @@ import numpy as np
 from dynacloth.agents.agent import DDPGAgent, UpdateStats
 from dynacloth.agents.config import DDPGConfig
 from dynacloth.replay.buffer import EpisodeReplayBuffer
-from dynacloth.replay.episode import EpisodeBatch
+from dynacloth.replay.episode import EpisodeBatch, concatenate_episodes
 from dynacloth.replay.her import RewardFn, TransitionBatch, concatenate_transitions, sample_her_transitions
 from dynacloth.training.rollout import TEST_STREAM, TRAIN_STREAM, episode_seed, run_episodes
 
@@ -32,7 +32,7 @@ class Trainer:
     buffer: EpisodeReplayBuffer
     demo_buffer: EpisodeReplayBuffer | None
     rngs: dict[str, np.random.Generator]
-    """"explore" drives action noise; "sample" drives replay sampling."""
+    """Generators by use: action noise ("explore") and replay sampling ("sample")."""
 
     def update_normalisers(self, episodes: EpisodeBatch) -> None:
         """Update obs/goal statistics from HER-relabelled transitions of episodes (as they are sampled)."""
@@ -73,7 +73,7 @@ class Trainer:
         seeds = [episode_seed(self.config.seed, TEST_STREAM, i) for i in indices]
         groups = [seeds[i : i + len(self.envs)] for i in range(0, len(seeds), len(self.envs))]
         batches = [run_episodes(self.envs, self.agent.act, group, self.horizon) for group in groups]
-        return EpisodeBatch(*(np.concatenate(arrays) for arrays in zip(*batches, strict=True)))
+        return concatenate_episodes(batches)
 
     def run_epoch(self, epoch: int) -> dict[str, float]:
         """Epoch `epoch` (0-based) of the schedule; returns its progress.csv row."""

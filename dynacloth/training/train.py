@@ -113,8 +113,7 @@ def _run_epochs(
         if success >= best:
             best = success
             save_policy(run_dir / BEST_POLICY_FILE, trainer.agent, epoch, success)
-        rngs = trainer.rngs
-        save_checkpoint(run_dir, epoch + 1, trainer.agent, trainer.buffer, rngs, best)
+        save_checkpoint(run_dir, epoch + 1, trainer.agent, trainer.buffer, trainer.rngs, best)
     bar.close()
     return best
 

@@ -15,7 +15,9 @@ DIMS = EnvDims(obs=4, goal=2, action=3)
 
 
 def small_config(**overrides) -> DDPGConfig:
-    return DDPGConfig(**{"hidden_layers": 2, "hidden_units": 16, "batch_size": 32, "demo_batch_size": 8, **overrides})
+    return DDPGConfig(
+        **{"hidden_layers": 2, "hidden_units": 16, "batch_size": 32, "demo_batch_size": 8, **overrides}
+    )
 
 
 def random_batch(n: int, seed: int = 0) -> TransitionBatch:
@@ -102,7 +104,9 @@ def test_q_filter_pass_rate_uses_the_critic_on_demo_rows():
         q_demo = agent.critic(obs, goal, torch.as_tensor(batch.action[demo]))
         q_pi = agent.critic(obs, goal, actor_before(obs, goal))
         mask = (q_demo > q_pi).float()
-        expected_bc = (mask[:, None] * (actor_before(obs, goal) - torch.as_tensor(batch.action[demo])) ** 2).sum()
+        expected_bc = (
+            mask[:, None] * (actor_before(obs, goal) - torch.as_tensor(batch.action[demo])) ** 2
+        ).sum()
     assert stats.q_filter_pass_rate == pytest.approx(mask.mean().item())
     assert stats.bc_loss == pytest.approx(expected_bc.item(), rel=1e-5)
 

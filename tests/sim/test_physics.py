@@ -100,7 +100,7 @@ def test_fold_lies_on_top_of_the_cloth_with_self_collision() -> None:
 def test_workspace_limits_hold(env_cls) -> None:
     env = env_cls()
     env.reset(seed=2)
-    workspace = env._workspace
+    workspace = env.workspace
     rng = np.random.default_rng(0)
     for _ in range(60):
         action = np.sign(rng.uniform(-1, 1, env.action_space.shape))
@@ -111,7 +111,7 @@ def test_workspace_limits_hold(env_cls) -> None:
 def test_sideways_gripper_cannot_cross_the_fold_line() -> None:
     env = SidewaysFoldEnv()
     env.reset(seed=4)
-    fold_y = env._workspace.high[1]
+    fold_y = env.workspace.high[1]
     far_edge = env.world.node_positions(np.array([env.world.index.node_at(0.5, 1.0)]))[0, 1]
     assert fold_y == pytest.approx(far_edge - env.world_config.cloth.side / 2, abs=1e-6)
     for _ in range(40):

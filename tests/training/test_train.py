@@ -1,3 +1,4 @@
+import importlib.util
 import json
 import math
 
@@ -27,7 +28,7 @@ def test_a_run_directory_holds_everything(tmp_path, demos):
     assert params["config"] == config.to_dict()
     assert (params["env_id"], params["env_kwargs"]) == (ENV_ID, {"step_size": 0.2})
     assert set(params["versions"]) == {"python", "torch", "numpy", "mujoco", "gymnasium", "dynacloth"}
-    assert params["versions"]["torch"] == torch.__version__.split("+")[0] or params["versions"]["torch"]
+    assert params["versions"]["numpy"] == np.__version__
 
     rows = read_progress(tmp_path / "progress.csv")
     assert rows == result.progress
@@ -48,7 +49,7 @@ def test_a_run_directory_holds_everything(tmp_path, demos):
         assert load_torch_file(tmp_path / name)["policy"].keys() == {"actor", "obs_norm", "goal_norm"}
     assert not list(tmp_path.glob("*.tmp"))
     np.testing.assert_array_equal(load_demos(tmp_path / "demos.npz").action, demos.action)
-    if pytest.importorskip("tensorboard"):
+    if importlib.util.find_spec("tensorboard") is not None:
         assert list((tmp_path / "tensorboard").glob("events.out.tfevents.*"))
 
 
@@ -63,15 +64,30 @@ def comparable(rows):
 
 
 def test_resume_reproduces_an_uninterrupted_run(tmp_path, demos):
-    full = train(ENV_ID, tiny_config(method="ddpg-demo-her", n_epochs=3), tmp_path / "full", demos=demos,
-                 progress_bar=False)
-    train(ENV_ID, tiny_config(method="ddpg-demo-her", n_epochs=1), tmp_path / "split", demos=demos,
-          progress_bar=False)
+    full = train(
+        ENV_ID,
+        tiny_config(method="ddpg-demo-her", n_epochs=3),
+        tmp_path / "full",
+        demos=demos,
+        progress_bar=False,
+    )
+    train(
+        ENV_ID,
+        tiny_config(method="ddpg-demo-her", n_epochs=1),
+        tmp_path / "split",
+        demos=demos,
+        progress_bar=False,
+    )
     # A killed run may have logged an epoch its checkpoint does not hold: resume must drop that row.
     with open(tmp_path / "split" / "progress.csv", "a") as handle:
         handle.write("1," + ",".join(["0.5"] * (len(PROGRESS_COLUMNS) - 1)) + "\n")
-    resumed = train(ENV_ID, tiny_config(method="ddpg-demo-her", n_epochs=3), tmp_path / "split", resume=True,
-                    progress_bar=False)
+    resumed = train(
+        ENV_ID,
+        tiny_config(method="ddpg-demo-her", n_epochs=3),
+        tmp_path / "split",
+        resume=True,
+        progress_bar=False,
+    )
 
     assert comparable(resumed.progress) == comparable(full.progress)
     a = load_torch_file(tmp_path / "full" / "checkpoint.pt")
@@ -91,10 +107,18 @@ def test_existing_runs_are_not_overwritten_and_mismatched_resumes_are_refused(tm
     with pytest.raises(ValueError, match=r"\['actor_lr'\]"):
         train(ENV_ID, tiny_config(n_cycles=1, actor_lr=0.1), tmp_path, resume=True, progress_bar=False)
     with pytest.raises(ValueError, match="trained on"):
-        train(ENV_ID, tiny_config(n_cycles=1), tmp_path, env_kwargs={"step_size": 0.1}, resume=True,
-              progress_bar=False)
+        train(
+            ENV_ID,
+            tiny_config(n_cycles=1),
+            tmp_path,
+            env_kwargs={"step_size": 0.1},
+            resume=True,
+            progress_bar=False,
+        )
     # Resuming a run that already has its epochs does nothing more.
-    assert len(train(ENV_ID, tiny_config(n_cycles=1), tmp_path, resume=True, progress_bar=False).progress) == 1
+    assert (
+        len(train(ENV_ID, tiny_config(n_cycles=1), tmp_path, resume=True, progress_bar=False).progress) == 1
+    )
 
 
 def test_demo_problems_are_reported(tmp_path, demos):

@@ -1,0 +1,220 @@
+"""Open-loop reference motions for the three tasks, written as short scripts of gripper segments.
+
+A motion reads the cloth's start state once (through the environment's named accessors) and then drives
+the gripper through the public action interface only, exactly as an agent would. These are the
+hand-written swings and slow pick-and-place motions that show which tasks are dynamic; the scripted,
+noisy demonstrators build on the same segments.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from dynacloth.envs.base import ClothGoalEnv
+
+Point = Callable[[ClothGoalEnv], np.ndarray]
+
+
+@dataclass(frozen=True)
+class MoveTo:
+    """Move the (first) gripper to a point, then continue with the next segment.
+
+    Proportional control per axis: velocity = clip(gain * (target - position), -speed, speed) in m/s, so
+    the gripper cruises at ``speed`` and slows down over the last ``speed / gain`` metres.
+    """
+
+    target: Point
+    speed: float
+    grip: bool
+    tolerance: float = 0.005
+    gain: float = 30.0
+
+
+@dataclass(frozen=True)
+class Sweep:
+    """Move at a constant velocity (m/s) for ``steps`` control steps (the workspace may stop it earlier).
+
+    With ``until``, the sweep also ends as soon as ``until(env, gripper_position)`` is true.
+    """
+
+    velocity: tuple[float, float, float]
+    steps: int
+    grip: bool
+    until: Callable[[ClothGoalEnv, np.ndarray], bool] | None = None
+
+
+@dataclass(frozen=True)
+class Hold:
+    """Stay still for ``steps`` control steps."""
+
+    steps: int
+    grip: bool
+
+
+Segment = MoveTo | Sweep | Hold
+
+
+@dataclass
+class ScriptedMotion:
+    """Plays a list of segments; after the last one the gripper holds still with its last grip."""
+
+    segments: list[Segment]
+    max_steps_per_move: int = 150
+    _env: ClothGoalEnv | None = field(default=None, init=False, repr=False)
+    _targets: list[np.ndarray | None] = field(default_factory=list, init=False, repr=False)
+    _segment: int = field(default=0, init=False, repr=False)
+    _steps_in_segment: int = field(default=0, init=False, repr=False)
+
+    def reset(self, env: ClothGoalEnv) -> None:
+        """Bind to an environment that has just been reset; targets are fixed from its start state."""
+        self._env = env
+        self._targets = [s.target(env) if isinstance(s, MoveTo) else None for s in self.segments]
+        self._segment = 0
+        self._steps_in_segment = 0
+
+    def __call__(self) -> np.ndarray:
+        """The next action."""
+        if self._env is None:
+            raise RuntimeError("call reset(env) after env.reset() first")
+        env = self._env
+        max_speed = env.world_config.gripper.max_speed
+        gripper = env.world.gripper_positions()[0]
+        while self._segment < len(self.segments):
+            segment = self.segments[self._segment]
+            velocity = self._velocity(segment, gripper)
+            if velocity is not None:
+                self._steps_in_segment += 1
+                return _action(env, velocity / max_speed, segment.grip)
+            self._segment += 1
+            self._steps_in_segment = 0
+        last = self.segments[-1]
+        return _action(env, np.zeros(3), last.grip)
+
+    def _velocity(self, segment: Segment, gripper: np.ndarray) -> np.ndarray | None:
+        """Velocity for this step, or None when the segment is over."""
+        env = self._env
+        dt = env.world_config.physics.control_dt
+        if isinstance(segment, MoveTo):
+            offset = self._targets[self._segment] - gripper
+            if np.linalg.norm(offset) < segment.tolerance or self._steps_in_segment >= self.max_steps_per_move:
+                return None
+            # Invariant: gain * dt <= 1, so the gripper never overshoots the target in one step.
+            return np.clip(offset * min(segment.gain, 1.0 / dt), -segment.speed, segment.speed)
+        if self._steps_in_segment >= segment.steps:
+            return None
+        if isinstance(segment, Sweep) and segment.until is not None and segment.until(env, gripper):
+            return None
+        return np.asarray(segment.velocity, dtype=float) if isinstance(segment, Sweep) else np.zeros(3)
+
+
+def _action(env: ClothGoalEnv, velocity: np.ndarray, grip: bool) -> np.ndarray:
+    velocity = np.clip(velocity, -1.0, 1.0)
+    if env.action_space.shape[0] == 3:
+        return velocity.astype(np.float32)
+    return np.append(velocity, 1.0 if grip else -1.0).astype(np.float32)
+
+
+def node_start(u: float, v: float, lift: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> Point:
+    """A point fixed relative to where the cloth node nearest (u, v) was at the start of the episode."""
+
+    def point(env: ClothGoalEnv) -> np.ndarray:
+        node = env.world.index.node_at(u, v)
+        return env.world.node_positions(np.array([node]))[0] + np.asarray(lift)
+
+    return point
+
+
+def gripper_start(offset: tuple[float, float, float]) -> Point:
+    """A point fixed relative to the (first) gripper's start position."""
+
+    def point(env: ClothGoalEnv) -> np.ndarray:
+        return env.world.gripper_positions()[0] + np.asarray(offset)
+
+    return point
+
+
+# ---------------------------------------------------------------------------------------------- tasks
+def place_swing(
+    back: float = 0.19, rise: float = 0.035, forward_speed: float = 0.97, up_speed: float = 1.4,
+    swing_steps: int = 4, final_height: float = 0.02, lay_speed: float = 1.6,
+) -> ScriptedMotion:
+    """Placing: back away from the table, swing forward and up, then lay the cloth at the edge."""
+
+    def edge_point(env: ClothGoalEnv) -> np.ndarray:
+        start = env.world.gripper_positions()[0]
+        return np.array([env.workspace.high[0], start[1], final_height])
+
+    return ScriptedMotion(
+        [
+            MoveTo(gripper_start((-back, 0.0, rise)), speed=0.9, grip=True),
+            Sweep((forward_speed, 0.0, up_speed), steps=swing_steps, grip=True),
+            MoveTo(edge_point, speed=lay_speed, grip=True),
+        ]
+    )
+
+
+def sideways_swing(
+    grasp_u: float = 0.0, lift: float = 0.21, back: float = 0.1, speed: float = 2.0, drop: float = 0.22,
+    release_before_fold: float = 0.083,
+) -> ScriptedMotion:
+    """Sideways: grasp a near-edge node, lift it back and up, fling it toward the fold line, let go."""
+
+    def lifted(env: ClothGoalEnv) -> np.ndarray:
+        start = node_start(grasp_u, 0.0)(env)
+        return np.array([start[0], start[1] - back, lift])
+
+    def at_release(env: ClothGoalEnv, gripper: np.ndarray) -> bool:
+        return bool(gripper[1] >= env.workspace.high[1] - release_before_fold - 1e-6 or gripper[2] < 0.01)
+
+    return ScriptedMotion(
+        [
+            MoveTo(node_start(grasp_u, 0.0, (0.0, 0.0, 0.005)), speed=0.9, grip=False, tolerance=0.004),
+            Hold(1, grip=True),
+            MoveTo(lifted, speed=0.9, grip=True),
+            Sweep((0.0, speed, -drop * speed), steps=100, grip=True, until=at_release),
+            Hold(1, grip=False),
+        ]
+    )
+
+
+def sideways_quasi_static(height: float = 0.08, speed: float = 0.1) -> ScriptedMotion:
+    """Sideways without a swing: carry the near corner slowly to the fold line, lower it, let go."""
+
+    def at_fold(z: float) -> Point:
+        def point(env: ClothGoalEnv) -> np.ndarray:
+            start = node_start(0.0, 0.0)(env)
+            return np.array([start[0], env.workspace.high[1], z])
+
+        return point
+
+    return ScriptedMotion(
+        [
+            MoveTo(node_start(0.0, 0.0, (0.0, 0.0, 0.005)), speed=speed, grip=False, tolerance=0.004),
+            Hold(1, grip=True),
+            MoveTo(node_start(0.0, 0.0, (0.0, 0.0, height)), speed=speed, grip=True),
+            MoveTo(at_fold(height), speed=speed, grip=True),
+            MoveTo(at_fold(0.01), speed=speed, grip=True),
+            Hold(1, grip=False),
+        ]
+    )
+
+
+def place_quasi_static(height: float = 0.32, speed: float = 0.1) -> ScriptedMotion:
+    """Placing without a swing: lift the hanging cloth above the table, move to the edge, lower it."""
+
+    def above_edge(z: float) -> Point:
+        def point(env: ClothGoalEnv) -> np.ndarray:
+            return np.array([env.workspace.high[0], env.world.gripper_positions()[0, 1], z])
+
+        return point
+
+    return ScriptedMotion(
+        [
+            MoveTo(gripper_start((0.0, 0.0, height - 0.1)), speed=speed, grip=True),
+            MoveTo(above_edge(height), speed=speed, grip=True),
+            MoveTo(above_edge(0.02), speed=speed, grip=True),
+        ]
+    )

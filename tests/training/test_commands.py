@@ -1,0 +1,142 @@
+import argparse
+import sys
+import types
+
+import pytest
+
+from dynacloth.training import commands
+from dynacloth.training.logger import read_progress
+from tests.toy_goal_env import record_demos, register_toy_env, tiny_config
+
+ENV_ID = register_toy_env()
+
+
+def parse(argv):
+    parser = argparse.ArgumentParser(prog="dynacloth")
+    subparsers = parser.add_subparsers(dest="command", required=True)
+    commands.add_train_parser(subparsers)
+    commands.add_evaluate_parser(subparsers)
+    return parser.parse_args(argv)
+
+
+def run(argv):
+    args = parse(argv)
+    return args.func(args)
+
+
+@pytest.fixture
+def small_runs(monkeypatch):
+    """Shrink the CLI's paper-sized config, so that a command-line run takes a second."""
+    paper_config = commands.config_from_args
+
+    def tiny(args):
+        config = paper_config(args)
+        return tiny_config(**{**config.to_dict(), **SMALL, "torch_threads": 1})
+
+    monkeypatch.setattr(commands, "config_from_args", tiny)
+
+
+SMALL = {"hidden_layers": 2, "hidden_units": 64, "batch_size": 256, "demo_batch_size": 32, "n_cycles": 2}
+
+
+def test_parsers_and_their_defaults():
+    args = parse(["train", "--task", "diagonal-fold", "--out", "runs/x"])
+    assert (args.method, args.seed, args.epochs, args.n_rollout_envs) == ("ddpg-demo-her", 0, 50, 1)
+    assert args.demos is None and args.observed_points is None and not args.resume
+    args = parse(["evaluate", "runs/x", "--episodes", "7", "--video", "v.mp4"])
+    assert (args.episodes, str(args.video), args.policy) == (7, "v.mp4", "best")
+    with pytest.raises(SystemExit):
+        parse(["train", "--task", "x", "--out", "y", "--method", "ppo"])
+
+
+def test_task_names_go_through_the_env_registry(monkeypatch):
+    fake = types.ModuleType("dynacloth.envs")
+    fake.resolve_task_id = lambda name: {"diagonal-fold": "dynacloth/DiagonalFold-v0"}[name]
+    monkeypatch.setitem(sys.modules, "dynacloth.envs", fake)
+    assert commands.resolve_env_id("diagonal-fold") == "dynacloth/DiagonalFold-v0"
+    assert commands.resolve_env_id("some-ns/Env-v1") == "some-ns/Env-v1"
+
+
+def test_train_then_evaluate_from_the_command_line(tmp_path, small_runs, capsys):
+    out = tmp_path / "run"
+
+    def train_argv(epochs: int) -> list[str]:
+        return [
+            "train",
+            "--task",
+            ENV_ID,
+            "--method",
+            "ddpg-her",
+            "--epochs",
+            str(epochs),
+            "--out",
+            str(out),
+            "--no-progress",
+        ]
+
+    assert run(train_argv(1)) == 0
+    assert run([*train_argv(2), "--resume"]) == 0
+    assert [row["epoch"] for row in read_progress(out / "progress.csv")] == [0, 1]
+    assert run(["evaluate", str(out), "--episodes", "5"]) == 0
+    assert "95% CI" in capsys.readouterr().out
+    assert run(train_argv(2)) == 2
+    assert "resume" in capsys.readouterr().err
+    assert run(["evaluate", str(tmp_path / "nothing"), "--episodes", "5"]) == 2
+
+
+def test_demo_methods_without_demos_explain_what_to_pass(tmp_path, small_runs, capsys, monkeypatch):
+    monkeypatch.setitem(sys.modules, "dynacloth.demos", types.ModuleType("dynacloth.demos"))
+    argv = [
+        "train",
+        "--task",
+        ENV_ID,
+        "--method",
+        "ddpg-demo-her",
+        "--epochs",
+        "1",
+        "--out",
+        str(tmp_path / "r"),
+    ]
+    assert run([*argv, "--no-progress"]) == 2
+    assert "--demos" in capsys.readouterr().err
+
+
+def test_demo_file_from_the_command_line(tmp_path, small_runs):
+    from dynacloth.replay.demos import save_demos
+
+    demos = save_demos(tmp_path / "demos.npz", record_demos(n_episodes=3, seed=0))
+    argv = ["train", "--task", ENV_ID, "--method", "ddpg-demo", "--epochs", "1", "--out", str(tmp_path / "r")]
+    assert run([*argv, "--demos", str(demos), "--no-progress"]) == 0
+    assert (
+        run(
+            [
+                "train",
+                "--task",
+                ENV_ID,
+                "--method",
+                "ddpg",
+                "--out",
+                str(tmp_path / "s"),
+                "--demos",
+                str(demos),
+            ]
+        )
+        == 2
+    )
+
+
+def test_recorded_default_demos_are_used_when_the_demonstrators_provide_them(
+    tmp_path, small_runs, monkeypatch
+):
+    calls = []
+
+    def record_default_demos(env_id, env_kwargs, n_episodes, seed):
+        calls.append((env_id, env_kwargs, n_episodes, seed))
+        return record_demos(n_episodes=2, seed=seed)
+
+    fake = types.ModuleType("dynacloth.demos")
+    fake.record_default_demos = record_default_demos
+    monkeypatch.setitem(sys.modules, "dynacloth.demos", fake)
+    argv = ["train", "--task", ENV_ID, "--method", "ddpg-demo-her", "--epochs", "1", "--seed", "3"]
+    assert run([*argv, "--out", str(tmp_path / "r"), "--no-progress"]) == 0
+    assert calls == [(ENV_ID, {}, 20, 3)]
