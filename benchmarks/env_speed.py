@@ -61,7 +61,7 @@ def time_raw(env, initial: np.ndarray, mocaps: list[np.ndarray], eqs: list[np.nd
     data = mujoco.MjData(model)
     mujoco.mj_setState(model, data, initial, mujoco.mjtState.mjSTATE_INTEGRATION)
     start = time.perf_counter()
-    for mocap, eq in zip(mocaps, eqs):
+    for mocap, eq in zip(mocaps, eqs, strict=False):
         data.mocap_pos[:] = mocap
         data.eq_active[:] = eq
         mujoco.mj_step(model, data)
@@ -69,7 +69,9 @@ def time_raw(env, initial: np.ndarray, mocaps: list[np.ndarray], eqs: list[np.nd
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     parser.add_argument("--steps", type=int, default=600, help="control steps per timed block")
     parser.add_argument("--repeats", type=int, default=3, help="alternating env/raw blocks per task")
     args = parser.parse_args()

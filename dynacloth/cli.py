@@ -6,7 +6,7 @@ import argparse
 import sys
 from collections.abc import Callable, Sequence
 
-from dynacloth.envs.rollout_command import add_rollout_parser
+from dynacloth.demos.commands import add_rollout_parser
 
 ParserHook = Callable[[argparse._SubParsersAction], None]
 
@@ -16,7 +16,9 @@ def _optional_hooks() -> list[ParserHook]:
     hooks: list[ParserHook] = []
     try:
         from dynacloth.training.commands import add_evaluate_parser, add_train_parser
-    except ImportError:
+    except ModuleNotFoundError as error:
+        if error.name not in ("torch", "tensorboard"):
+            raise
         return hooks
     hooks += [add_train_parser, add_evaluate_parser]
     return hooks

@@ -99,7 +99,10 @@ class ScriptedMotion:
         dt = env.world_config.physics.control_dt
         if isinstance(segment, MoveTo):
             offset = self._targets[self._segment] - gripper
-            if np.linalg.norm(offset) < segment.tolerance or self._steps_in_segment >= self.max_steps_per_move:
+            if (
+                np.linalg.norm(offset) < segment.tolerance
+                or self._steps_in_segment >= self.max_steps_per_move
+            ):
                 return None
             # Invariant: gain * dt <= 1, so the gripper never overshoots the target in one step.
             return np.clip(offset * min(segment.gain, 1.0 / dt), -segment.speed, segment.speed)
@@ -137,9 +140,36 @@ def gripper_start(offset: tuple[float, float, float]) -> Point:
 
 
 # ---------------------------------------------------------------------------------------------- tasks
+def diagonal_carry(lift: float = 0.06, speed: float = 0.5) -> ScriptedMotion:
+    """Diagonal folding: grasp corner A, lift it, carry it over the goal, lower it, let go."""
+
+    def above_goal(z: float) -> Point:
+        def point(env: ClothGoalEnv) -> np.ndarray:
+            goal = env.goal[0]
+            return goal + np.array([0.0, 0.0, z])
+
+        return point
+
+    return ScriptedMotion(
+        [
+            MoveTo(node_start(0.0, 0.0, (0.0, 0.0, 0.005)), speed=speed, grip=False, tolerance=0.004),
+            Hold(1, grip=True),
+            MoveTo(node_start(0.0, 0.0, (0.0, 0.0, lift)), speed=speed, grip=True),
+            MoveTo(above_goal(lift), speed=speed, grip=True),
+            MoveTo(above_goal(0.0), speed=speed / 2, grip=True),
+            Hold(1, grip=False),
+        ]
+    )
+
+
 def place_swing(
-    back: float = 0.19, rise: float = 0.035, forward_speed: float = 0.97, up_speed: float = 1.4,
-    swing_steps: int = 4, final_height: float = 0.02, lay_speed: float = 1.6,
+    back: float = 0.19,
+    rise: float = 0.035,
+    forward_speed: float = 0.97,
+    up_speed: float = 1.4,
+    swing_steps: int = 4,
+    final_height: float = 0.02,
+    lay_speed: float = 1.6,
 ) -> ScriptedMotion:
     """Placing: back away from the table, swing forward and up, then lay the cloth at the edge."""
 
@@ -157,7 +187,11 @@ def place_swing(
 
 
 def sideways_swing(
-    grasp_u: float = 0.0, lift: float = 0.21, back: float = 0.1, speed: float = 2.0, drop: float = 0.22,
+    grasp_u: float = 0.0,
+    lift: float = 0.21,
+    back: float = 0.1,
+    speed: float = 2.0,
+    drop: float = 0.22,
     release_before_fold: float = 0.083,
 ) -> ScriptedMotion:
     """Sideways: grasp a near-edge node, lift it back and up, fling it toward the fold line, let go."""

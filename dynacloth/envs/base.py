@@ -162,7 +162,9 @@ class ClothGoalEnv(gym.Env[Observation, np.ndarray]):
             self._last_obs = obs
         else:
             # Invariant: no non-finite value ever reaches an observation; the last good one is repeated.
-            warnings.warn(f"{type(self).__name__}: simulation diverged ({reason}); truncating the episode")
+            warnings.warn(
+                f"{type(self).__name__}: simulation diverged ({reason}); truncating the episode", stacklevel=2
+            )
             obs = self._last_obs
         info = self._info(obs, unstable=reason is not None)
         reward = float(self.compute_reward(obs["achieved_goal"], obs["desired_goal"], info))
@@ -186,6 +188,11 @@ class ClothGoalEnv(gym.Env[Observation, np.ndarray]):
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
+
+    @property
+    def goal(self) -> np.ndarray:
+        """The current episode's goal points, shape (n_goal_points, 3)."""
+        return self._goal.reshape(-1, 3).copy()
 
     @property
     def workspace(self) -> Workspace:

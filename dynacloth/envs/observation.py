@@ -41,7 +41,9 @@ def observed_nodes(index: SceneIndex, observed_points: int) -> np.ndarray:
         )
     nodes = np.array([index.node_at(u, v) for u, v in OBSERVED_POINT_SETS[observed_points]])
     if len(set(nodes.tolist())) != len(nodes):
-        raise ValueError(f"observed_points: the cloth mesh is too coarse for {observed_points} distinct points")
+        raise ValueError(
+            f"observed_points: the cloth mesh is too coarse for {observed_points} distinct points"
+        )
     return nodes
 
 

@@ -24,9 +24,27 @@ class TaskEntry:
 
 
 TASKS: tuple[TaskEntry, ...] = (
-    TaskEntry("diagonal-fold", "dynacloth/DiagonalFold-v0", "dynacloth.envs.diagonal_fold:DiagonalFoldEnv", 200, False),
-    TaskEntry("sideways-fold", "dynacloth/SidewaysFold-v0", "dynacloth.envs.sideways_fold:SidewaysFoldEnv", 300, True),
-    TaskEntry("place-on-table", "dynacloth/PlaceOnTable-v0", "dynacloth.envs.place_on_table:PlaceOnTableEnv", 500, True),
+    TaskEntry(
+        "diagonal-fold",
+        "dynacloth/DiagonalFold-v0",
+        "dynacloth.envs.diagonal_fold:DiagonalFoldEnv",
+        200,
+        False,
+    ),
+    TaskEntry(
+        "sideways-fold",
+        "dynacloth/SidewaysFold-v0",
+        "dynacloth.envs.sideways_fold:SidewaysFoldEnv",
+        300,
+        True,
+    ),
+    TaskEntry(
+        "place-on-table",
+        "dynacloth/PlaceOnTable-v0",
+        "dynacloth.envs.place_on_table:PlaceOnTableEnv",
+        500,
+        True,
+    ),
 )
 
 _ALIASES = {"diagonal": "diagonal-fold", "sideways": "sideways-fold", "placing": "place-on-table"}

@@ -194,10 +194,7 @@ def _index(model: mujoco.MjModel, config: WorldConfig, layout: SceneLayout) -> S
         goal_mocap=np.array([mocap[model.body(f"goal_{j}").id] for j in range(layout.n_goals)]),
         workspace_mocap=workspace_mocap,
         grasp_eq=np.array(
-            [
-                [model.equality(f"grasp_{i}_{k}").id for k in range(n_nodes)]
-                for i in range(layout.n_grippers)
-            ]
+            [[model.equality(f"grasp_{i}_{k}").id for k in range(n_nodes)] for i in range(layout.n_grippers)]
         ),
         flex_id=mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_FLEX, CLOTH_NAME),
     )

@@ -13,7 +13,7 @@ import numpy as np
 
 from dynacloth.sim.config import WorldConfig
 from dynacloth.sim.randomisation import PhysicsRandomiser
-from dynacloth.sim.scene import SceneIndex, SceneLayout, build_scene
+from dynacloth.sim.scene import SceneLayout, build_scene
 
 NO_NODE = -1
 

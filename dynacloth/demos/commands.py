@@ -1,0 +1,88 @@
+"""The ``rollout`` sub-command: play a hand-written motion or random actions on a task, with a video."""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from tqdm import tqdm
+
+from dynacloth.demos import motions
+from dynacloth.envs import task_entry
+
+MOTIONS = {
+    ("diagonal-fold", "swing"): motions.diagonal_carry,
+    ("diagonal-fold", "quasi-static"): motions.diagonal_carry,
+    ("sideways-fold", "swing"): motions.sideways_swing,
+    ("sideways-fold", "quasi-static"): motions.sideways_quasi_static,
+    ("place-on-table", "swing"): motions.place_swing,
+    ("place-on-table", "quasi-static"): motions.place_quasi_static,
+}
+"""The reference motion for each (task, policy); the static task needs no swing, so both are a carry."""
+
+
+def add_rollout_parser(subparsers: Any) -> argparse.ArgumentParser:
+    parser = subparsers.add_parser(
+        "rollout",
+        help="play a hand-written motion (or random actions) on a task and report success",
+        description="Play open-loop reference motions on a task; print success and optionally save a video.",
+    )
+    parser.add_argument(
+        "--task", default="sideways-fold", help="diagonal-fold, sideways-fold, place-on-table"
+    )
+    parser.add_argument("--policy", choices=("swing", "quasi-static", "random"), default="swing")
+    parser.add_argument("--episodes", type=int, default=3)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--observed-points", type=int, default=8, choices=(4, 8, 12))
+    parser.add_argument("--video", type=Path, default=None, help="write an .mp4 of all episodes")
+    parser.set_defaults(func=run_rollout)
+    return parser
+
+
+def run_rollout(args: argparse.Namespace) -> int:
+    if args.episodes < 1:
+        raise ValueError("--episodes: must be >= 1")
+    task = task_entry(args.task)
+    render_mode = "rgb_array" if args.video else None
+    env = gym.make(task.env_id, observed_points=args.observed_points, render_mode=render_mode)
+    frames: list[np.ndarray] = []
+    successes = []
+    start = time.perf_counter()
+    for episode in tqdm(range(args.episodes), desc=f"{task.name} ({args.policy})", unit="episode"):
+        successes.append(
+            _play(env, args.policy, task.name, args.seed + episode, frames if args.video else None)
+        )
+    elapsed = time.perf_counter() - start
+    env.close()
+    for episode, success in enumerate(successes):
+        print(f"episode {episode} (seed {args.seed + episode}): {'success' if success else 'failure'}")
+    print(f"success rate {np.mean(successes):.2f} over {args.episodes} episodes, {elapsed:.1f} s")
+    if args.video:
+        import imageio.v2 as imageio
+
+        args.video.parent.mkdir(parents=True, exist_ok=True)
+        imageio.mimsave(args.video, frames, fps=env.metadata["render_fps"])
+        print(f"video: {args.video}")
+    return 0
+
+
+def _play(env: gym.Env, policy: str, task: str, seed: int, frames: list[np.ndarray] | None) -> bool:
+    env.reset(seed=seed)
+    env.action_space.seed(seed)
+    motion = None if policy == "random" else MOTIONS[(task, policy)]()
+    if motion is not None:
+        motion.reset(env.unwrapped)
+    info: dict[str, Any] = {}
+    truncated = False
+    step = 0
+    while not truncated:
+        action = env.action_space.sample() if motion is None else motion()
+        _, _, _, truncated, info = env.step(action)
+        if frames is not None and step % 2 == 0:
+            frames.append(env.render())
+        step += 1
+    return bool(info["is_success"])

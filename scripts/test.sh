@@ -1,0 +1,8 @@
+#!/usr/bin/env bash
+# Sets up (scripts/setup.sh) and runs the default test suite; extra arguments go to pytest.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+bash scripts/setup.sh
+VENV=${DYNACLOTH_VENV:-.venv}
+"$VENV/bin/python" -m ruff check dynacloth tests benchmarks
+exec "$VENV/bin/python" -m pytest "$@"
