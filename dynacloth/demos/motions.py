@@ -143,20 +143,13 @@ def gripper_start(offset: tuple[float, float, float]) -> Point:
 def diagonal_carry(lift: float = 0.06, speed: float = 0.5) -> ScriptedMotion:
     """Diagonal folding: grasp corner A, lift it, carry it over the goal, lower it, let go."""
 
-    def above_goal(z: float) -> Point:
-        def point(env: ClothGoalEnv) -> np.ndarray:
-            goal = env.goal[0]
-            return goal + np.array([0.0, 0.0, z])
-
-        return point
-
     return ScriptedMotion(
         [
             MoveTo(node_start(0.0, 0.0, (0.0, 0.0, 0.005)), speed=speed, grip=False, tolerance=0.004),
             Hold(1, grip=True),
             MoveTo(node_start(0.0, 0.0, (0.0, 0.0, lift)), speed=speed, grip=True),
-            MoveTo(above_goal(lift), speed=speed, grip=True),
-            MoveTo(above_goal(0.0), speed=speed / 2, grip=True),
+            MoveTo(goal_point(0, (0.0, 0.0, lift)), speed=speed, grip=True),
+            MoveTo(goal_point(0, (0.0, 0.0, 0.0)), speed=speed / 2, grip=True),
             Hold(1, grip=False),
         ]
     )
@@ -187,50 +180,38 @@ def place_swing(
 
 
 def sideways_swing(
-    grasp_u: float = 0.0,
-    lift: float = 0.21,
-    back: float = 0.1,
-    speed: float = 2.0,
-    drop: float = 0.22,
-    release_before_fold: float = 0.083,
+    pre_lift: float = 0.06,
+    forward_speed: float = 1.55,
+    up_speed: float = 1.22,
+    swing_steps: int = 3,
+    carry_speed: float = 1.64,
+    overshoot: float = 0.047,
+    carry_height: float = 0.048,
 ) -> ScriptedMotion:
-    """Sideways: grasp a near-edge node, lift it back and up, fling it toward the fold line, let go."""
-
-    def lifted(env: ClothGoalEnv) -> np.ndarray:
-        start = node_start(grasp_u, 0.0)(env)
-        return np.array([start[0], start[1] - back, lift])
-
-    def at_release(env: ClothGoalEnv, gripper: np.ndarray) -> bool:
-        return bool(gripper[1] >= env.workspace.high[1] - release_before_fold - 1e-6 or gripper[2] < 0.01)
-
+    """Sideways: grasp near corner (0, 0), whip it up and over the fold line so the near half flips,
+    then lay the corner on its goal and let go."""
     return ScriptedMotion(
         [
-            MoveTo(node_start(grasp_u, 0.0, (0.0, 0.0, 0.005)), speed=0.9, grip=False, tolerance=0.004),
+            MoveTo(node_start(0.0, 0.0, (0.0, 0.0, 0.005)), speed=0.9, grip=False, tolerance=0.004),
             Hold(1, grip=True),
-            MoveTo(lifted, speed=0.9, grip=True),
-            Sweep((0.0, speed, -drop * speed), steps=100, grip=True, until=at_release),
+            MoveTo(node_start(0.0, 0.0, (0.0, 0.0, 0.005 + pre_lift)), speed=0.9, grip=True),
+            Sweep((0.0, forward_speed, up_speed), steps=swing_steps, grip=True),
+            MoveTo(goal_point(0, (0.0, overshoot, carry_height)), speed=carry_speed, grip=True),
+            MoveTo(goal_point(0, (0.0, overshoot, 0.0)), speed=0.5, grip=True),
             Hold(1, grip=False),
         ]
     )
 
 
-def sideways_quasi_static(height: float = 0.08, speed: float = 0.1) -> ScriptedMotion:
-    """Sideways without a swing: carry the near corner slowly to the fold line, lower it, let go."""
-
-    def at_fold(z: float) -> Point:
-        def point(env: ClothGoalEnv) -> np.ndarray:
-            start = node_start(0.0, 0.0)(env)
-            return np.array([start[0], env.workspace.high[1], z])
-
-        return point
-
+def sideways_quasi_static(lift: float = 0.05, speed: float = 0.1) -> ScriptedMotion:
+    """Sideways without a swing: carry corner (0, 0) slowly onto its goal, lower it, let go."""
     return ScriptedMotion(
         [
-            MoveTo(node_start(0.0, 0.0, (0.0, 0.0, 0.005)), speed=speed, grip=False, tolerance=0.004),
+            MoveTo(node_start(0.0, 0.0, (0.0, 0.0, 0.005)), speed=0.9, grip=False, tolerance=0.004),
             Hold(1, grip=True),
-            MoveTo(node_start(0.0, 0.0, (0.0, 0.0, height)), speed=speed, grip=True),
-            MoveTo(at_fold(height), speed=speed, grip=True),
-            MoveTo(at_fold(0.01), speed=speed, grip=True),
+            MoveTo(node_start(0.0, 0.0, (0.0, 0.0, lift)), speed=speed, grip=True),
+            MoveTo(goal_point(0, (0.0, 0.0, lift)), speed=speed, grip=True),
+            MoveTo(goal_point(0, (0.0, 0.0, 0.0)), speed=speed, grip=True),
             Hold(1, grip=False),
         ]
     )
@@ -252,3 +233,12 @@ def place_quasi_static(height: float = 0.32, speed: float = 0.1) -> ScriptedMoti
             MoveTo(above_edge(0.02), speed=speed, grip=True),
         ]
     )
+
+
+def goal_point(goal: int, offset: tuple[float, float, float]) -> Point:
+    """A point fixed relative to goal point ``goal`` of the episode."""
+
+    def point(env: ClothGoalEnv) -> np.ndarray:
+        return env.goal[goal] + np.asarray(offset)
+
+    return point

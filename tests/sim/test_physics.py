@@ -8,7 +8,7 @@ import pytest
 
 from dynacloth.envs.diagonal_fold import DiagonalFoldConfig, DiagonalFoldEnv
 from dynacloth.envs.place_on_table import PlaceOnTableEnv
-from dynacloth.envs.sideways_fold import SidewaysFoldEnv
+from dynacloth.envs.sideways_fold import SidewaysFoldConfig, SidewaysFoldEnv
 from dynacloth.sim.world import NO_NODE
 
 
@@ -108,12 +108,25 @@ def test_workspace_limits_hold(env_cls) -> None:
         assert workspace.contains(env.world.gripper_positions())
 
 
-def test_sideways_gripper_cannot_cross_the_fold_line() -> None:
+def test_sideways_gripper_cannot_reach_the_far_side_half() -> None:
     env = SidewaysFoldEnv()
     env.reset(seed=4)
+    limit_x = env.workspace.high[0]
+    centre = env.world.node_positions(np.array([env.world.index.node_at(0.5, 0.5)]))[0]
+    assert limit_x == pytest.approx(centre[0] - env.task_config.half_cloth_margin, abs=1e-3)
+    for _ in range(40):
+        env.step(grip_action((1.0, 1.0, 0.0), grip=False))
+    gripper = env.world.gripper_positions()[0]
+    assert gripper[0] == pytest.approx(limit_x)
+    assert gripper[1] > centre[1] + 0.1  # free to cross the fold line
+
+
+def test_sideways_fold_line_variant_stops_the_gripper_at_the_fold_line() -> None:
+    env = SidewaysFoldEnv(task_config=SidewaysFoldConfig(workspace="fold-line"))
+    env.reset(seed=4)
     fold_y = env.workspace.high[1]
-    far_edge = env.world.node_positions(np.array([env.world.index.node_at(0.5, 1.0)]))[0, 1]
-    assert fold_y == pytest.approx(far_edge - env.world_config.cloth.side / 2, abs=1e-6)
+    centre_y = env.world.node_positions(np.array([env.world.index.node_at(0.5, 0.5)]))[0, 1]
+    assert fold_y == pytest.approx(centre_y, abs=1e-3)
     for _ in range(40):
         env.step(grip_action((0.0, 1.0, 0.0), grip=False))
     assert env.world.gripper_positions()[0, 1] == pytest.approx(fold_y)

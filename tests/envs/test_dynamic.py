@@ -1,0 +1,60 @@
+"""The dynamic tasks really are dynamic: a slow pick-and-place fails them, a fast swing solves them.
+
+The static task is the control: the same slow carry solves Diagonal Folding.
+"""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+from dynacloth.demos import motions
+
+SEEDS = (0, 1)
+
+
+def final_info(env_id: str, make_motion, seed: int) -> dict:
+    env = gym.make(env_id).unwrapped
+    env.reset(seed=seed)
+    motion = make_motion()
+    motion.reset(env)
+    info: dict = {}
+    for _ in range(env.horizon):
+        _, _, _, _, info = env.step(motion())
+    info["distance"] = np.linalg.norm((env.world.node_positions(env.goal_nodes) - env.goal), axis=1)
+    return info
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_slow_carry_solves_the_static_task(seed: int) -> None:
+    info = final_info("dynacloth/DiagonalFold-v0", lambda: motions.diagonal_carry(speed=0.1), seed)
+    assert info["is_success"], info["distance"]
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+@pytest.mark.parametrize(
+    ("env_id", "slow"),
+    [
+        ("dynacloth/SidewaysFold-v0", motions.sideways_quasi_static),
+        ("dynacloth/PlaceOnTable-v0", motions.place_quasi_static),
+    ],
+)
+def test_quasi_static_motion_fails_the_dynamic_tasks(env_id: str, slow, seed: int) -> None:
+    info = final_info(env_id, slow, seed)
+    assert not info["is_success"], info["distance"]
+    assert not info["sim_unstable"]
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+@pytest.mark.parametrize(
+    ("env_id", "swing"),
+    [
+        ("dynacloth/SidewaysFold-v0", motions.sideways_swing),
+        ("dynacloth/PlaceOnTable-v0", motions.place_swing),
+    ],
+)
+def test_fast_swing_solves_the_dynamic_tasks(env_id: str, swing, seed: int) -> None:
+    info = final_info(env_id, swing, seed)
+    assert info["is_success"], info["distance"]
+    assert not info["sim_unstable"]
