@@ -9,6 +9,7 @@ import pytest
 from dynacloth.envs.diagonal_fold import DiagonalFoldConfig, DiagonalFoldEnv
 from dynacloth.envs.place_on_table import PlaceOnTableEnv
 from dynacloth.envs.sideways_fold import SidewaysFoldConfig, SidewaysFoldEnv
+from dynacloth.sim.config import GripperConfig
 from dynacloth.sim.world import NO_NODE
 
 
@@ -16,8 +17,12 @@ def zeros(env) -> np.ndarray:
     return np.zeros(env.action_space.shape)
 
 
+MAX_SPEED = GripperConfig().max_speed
+
+
 def grip_action(velocity=(0.0, 0.0, 0.0), grip: bool = True) -> np.ndarray:
-    return np.array([*velocity, 1.0 if grip else -1.0])
+    """Action for a gripper velocity in m/s (clipped to the maximum speed) and a grip."""
+    return np.array([*np.clip(np.asarray(velocity) / MAX_SPEED, -1, 1), 1.0 if grip else -1.0])
 
 
 def test_cloth_at_rest_stays_flat_and_still() -> None:
@@ -53,7 +58,8 @@ def test_grasped_node_follows_gripper_and_released_node_falls() -> None:
     for _ in range(40):
         env.step(grip_action(grip=False))
         heights.append(env.world.node_positions(np.array([node]))[0, 2])
-    assert heights[-1] < 0.02 and heights[-1] < heights[0] - 0.15
+    # It lands on the rest of the cloth, which lay below it.
+    assert heights[-1] < 0.05 and heights[-1] < heights[0] - 0.15
 
 
 def test_grasp_fails_when_gripper_is_far() -> None:
@@ -115,7 +121,7 @@ def test_sideways_gripper_cannot_reach_the_far_side_half() -> None:
     centre = env.world.node_positions(np.array([env.world.index.node_at(0.5, 0.5)]))[0]
     assert limit_x == pytest.approx(centre[0] - env.task_config.half_cloth_margin, abs=1e-3)
     for _ in range(40):
-        env.step(grip_action((1.0, 1.0, 0.0), grip=False))
+        env.step(grip_action((MAX_SPEED, MAX_SPEED, 0.0), grip=False))
     gripper = env.world.gripper_positions()[0]
     assert gripper[0] == pytest.approx(limit_x)
     assert gripper[1] > centre[1] + 0.1  # free to cross the fold line
@@ -128,7 +134,7 @@ def test_sideways_fold_line_variant_stops_the_gripper_at_the_fold_line() -> None
     centre_y = env.world.node_positions(np.array([env.world.index.node_at(0.5, 0.5)]))[0, 1]
     assert fold_y == pytest.approx(centre_y, abs=1e-3)
     for _ in range(40):
-        env.step(grip_action((0.0, 1.0, 0.0), grip=False))
+        env.step(grip_action((0.0, MAX_SPEED, 0.0), grip=False))
     assert env.world.gripper_positions()[0, 1] == pytest.approx(fold_y)
 
 
