@@ -1,6 +1,6 @@
 """Render the README pictures: for each task, frames of its reference swing motion side by side.
 
-    python scripts/render_tasks.py [--out docs/images]
+python scripts/render_tasks.py [--out docs/images]
 """
 
 from __future__ import annotations

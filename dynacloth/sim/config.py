@@ -133,8 +133,11 @@ class PhysicsConfig:
     """Gravitational acceleration (m/s^2), pointing down -z."""
     max_node_speed: float = 20.0
     """A node faster than this (m/s) marks the simulation as unstable."""
-    max_edge_strain: float = 1.5
-    """A mesh edge stretched beyond (1 + this) times its rest length marks the simulation as unstable."""
+    max_edge_strain: float = 4.0
+    """A mesh edge stretched beyond (1 + this) times its rest length marks the simulation as unstable.
+
+    Edge constraints are soft: reference swings stretch edges by 30-50 % and bang-bang random actions by
+    up to ~150 % at the default settings, so only far larger strains mean divergence."""
 
     def __post_init__(self) -> None:
         _require_positive(self, "timestep", "max_node_speed", "max_edge_strain")
