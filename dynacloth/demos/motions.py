@@ -31,6 +31,8 @@ class MoveTo:
     grip: bool
     tolerance: float = 0.005
     gain: float = 30.0
+    live: bool = False
+    """Re-evaluate the target on every step (e.g. a node's current position) instead of once at reset."""
 
 
 @dataclass(frozen=True)
@@ -98,7 +100,8 @@ class ScriptedMotion:
         env = self._env
         dt = env.world_config.physics.control_dt
         if isinstance(segment, MoveTo):
-            offset = self._targets[self._segment] - gripper
+            target = segment.target(env) if segment.live else self._targets[self._segment]
+            offset = target - gripper
             if (
                 np.linalg.norm(offset) < segment.tolerance
                 or self._steps_in_segment >= self.max_steps_per_move
@@ -124,8 +127,17 @@ def node_start(u: float, v: float, lift: tuple[float, float, float] = (0.0, 0.0,
     """A point fixed relative to where the cloth node nearest (u, v) was at the start of the episode."""
 
     def point(env: ClothGoalEnv) -> np.ndarray:
+        return env.start_node_positions[env.world.index.node_at(u, v)] + np.asarray(lift)
+
+    return point
+
+
+def node_now(u: float, v: float, offset: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> Point:
+    """The current position of the cloth node nearest (u, v), plus an offset (use with ``live=True``)."""
+
+    def point(env: ClothGoalEnv) -> np.ndarray:
         node = env.world.index.node_at(u, v)
-        return env.world.node_positions(np.array([node]))[0] + np.asarray(lift)
+        return env.world.node_positions(np.array([node]))[0] + np.asarray(offset)
 
     return point
 

@@ -102,6 +102,7 @@ class ClothGoalEnv(gym.Env[Observation, np.ndarray]):
         self._goal = np.zeros(goal_dim)
         self._workspace: Workspace | None = None
         self._steps = 0
+        self._start_node_positions = np.zeros((self.world_config.cloth.node_count, 3))
         self._last_obs: Observation | None = None
         self._renderer: WorldRenderer | None = None
 
@@ -144,6 +145,7 @@ class ClothGoalEnv(gym.Env[Observation, np.ndarray]):
         self.world.set_goal_markers(goal)
         self._goal = goal.ravel().astype(np.float64)
         self._steps = 0
+        self._start_node_positions = self.world.node_positions()
         obs = self._get_obs()
         self._last_obs = obs
         return obs, self._info(obs, unstable=False)
@@ -188,6 +190,11 @@ class ClothGoalEnv(gym.Env[Observation, np.ndarray]):
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
+
+    @property
+    def start_node_positions(self) -> np.ndarray:
+        """Positions of every cloth node at the start of the episode, shape (N, 3): the cloth frame."""
+        return self._start_node_positions.copy()
 
     @property
     def goal(self) -> np.ndarray:
