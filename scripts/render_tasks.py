@@ -17,8 +17,8 @@ from dynacloth.demos.commands import MOTIONS
 from dynacloth.envs import TASKS
 
 FRAME_STEPS = {
-    "diagonal-fold": (0, 30, 60, 199),
-    "sideways-fold": (0, 20, 35, 299),
+    "diagonal-fold": (0, 25, 50, 199),
+    "sideways-fold": (0, 16, 21, 299),
     "place-on-table": (0, 20, 35, 499),
 }
 """Control steps shown for each task: the start, two moments of the motion, the end."""
@@ -27,7 +27,7 @@ FRAME_STEPS = {
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--out", type=Path, default=Path("docs/images"))
-    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--seed", type=int, default=1)
     args = parser.parse_args()
     args.out.mkdir(parents=True, exist_ok=True)
     for task in TASKS:

@@ -192,38 +192,56 @@ def place_swing(
 
 
 def sideways_swing(
-    pre_lift: float = 0.06,
-    forward_speed: float = 1.55,
-    up_speed: float = 1.22,
-    swing_steps: int = 3,
-    carry_speed: float = 1.64,
-    overshoot: float = 0.047,
-    carry_height: float = 0.048,
+    lift: float = 0.08,
+    back: float = 0.139,
+    speed: float = 1.794,
+    drop: float = -0.083,
+    release_before_fold: float = 0.006,
+    settle_steps: int = 46,
+    grasp_u: float = 0.5,
+    sideways_speed: float = 0.0,
 ) -> ScriptedMotion:
-    """Sideways: grasp near corner (0, 0), whip it up and over the fold line so the near half flips,
-    then lay the corner on its goal and let go."""
+    """Sideways: fling the near half over by the middle of its edge, then put corner (0, 0) in place.
+
+    Grasp the near edge's midpoint (0.5, 0), pull it back and up, sweep it toward the fold line and let go
+    just before it: the near half flies over and lands on the far half, carrying the unreachable corner
+    (1, 0) to its goal. After it settles, re-grasp corner (0, 0) where it landed and lay it on goal 0.
+    """
+
+    def lifted(env: ClothGoalEnv) -> np.ndarray:
+        start = node_start(grasp_u, 0.0)(env)
+        return np.array([start[0], start[1] - back, lift])
+
+    def at_release(env: ClothGoalEnv, gripper: np.ndarray) -> bool:
+        fold_y = 0.5 * (node_start(0.0, 0.0)(env)[1] + node_start(0.0, 1.0)(env)[1])
+        return bool(gripper[1] >= fold_y - release_before_fold - 1e-6 or gripper[2] < 0.01)
+
     return ScriptedMotion(
         [
-            MoveTo(node_start(0.0, 0.0, (0.0, 0.0, 0.005)), speed=0.9, grip=False, tolerance=0.004),
+            MoveTo(node_start(grasp_u, 0.0, (0.0, 0.0, 0.005)), speed=0.9, grip=False, tolerance=0.004),
             Hold(1, grip=True),
-            MoveTo(node_start(0.0, 0.0, (0.0, 0.0, 0.005 + pre_lift)), speed=0.9, grip=True),
-            Sweep((0.0, forward_speed, up_speed), steps=swing_steps, grip=True),
-            MoveTo(goal_point(0, (0.0, overshoot, carry_height)), speed=carry_speed, grip=True),
-            MoveTo(goal_point(0, (0.0, overshoot, 0.0)), speed=0.5, grip=True),
+            MoveTo(lifted, speed=0.9, grip=True),
+            Sweep((sideways_speed, speed, -drop * speed), steps=100, grip=True, until=at_release),
+            Hold(settle_steps, grip=False),
+            MoveTo(node_now(0.0, 0.0, (0.0, 0.0, 0.004)), speed=0.5, grip=False, live=True, tolerance=0.006),
+            Hold(1, grip=True),
+            MoveTo(goal_point(0, (0.0, 0.0, 0.01)), speed=0.15, grip=True),
+            MoveTo(goal_point(0, (0.0, 0.0, 0.0)), speed=0.2, grip=True),
             Hold(1, grip=False),
         ]
     )
 
 
-def sideways_quasi_static(lift: float = 0.05, speed: float = 0.1) -> ScriptedMotion:
-    """Sideways without a swing: carry corner (0, 0) slowly onto its goal, lower it, let go."""
+def sideways_quasi_static(grasp_u: float = 0.0, lift: float = 0.05, speed: float = 0.1) -> ScriptedMotion:
+    """Sideways without a swing: carry near-edge node (grasp_u, 0) slowly onto the start position of its
+    mirror image (grasp_u, 1), lower it, let go."""
     return ScriptedMotion(
         [
-            MoveTo(node_start(0.0, 0.0, (0.0, 0.0, 0.005)), speed=0.9, grip=False, tolerance=0.004),
+            MoveTo(node_start(grasp_u, 0.0, (0.0, 0.0, 0.005)), speed=0.9, grip=False, tolerance=0.004),
             Hold(1, grip=True),
-            MoveTo(node_start(0.0, 0.0, (0.0, 0.0, lift)), speed=speed, grip=True),
-            MoveTo(goal_point(0, (0.0, 0.0, lift)), speed=speed, grip=True),
-            MoveTo(goal_point(0, (0.0, 0.0, 0.0)), speed=speed, grip=True),
+            MoveTo(node_start(grasp_u, 0.0, (0.0, 0.0, lift)), speed=speed, grip=True),
+            MoveTo(node_start(grasp_u, 1.0, (0.0, 0.0, lift)), speed=speed, grip=True),
+            MoveTo(node_start(grasp_u, 1.0, (0.0, 0.0, 0.01)), speed=speed, grip=True),
             Hold(1, grip=False),
         ]
     )

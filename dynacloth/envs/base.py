@@ -143,6 +143,7 @@ class ClothGoalEnv(gym.Env[Observation, np.ndarray]):
             self.world.set_workspace_marker(start.workspace_marker)
         goal = self._sample_goal(self.np_random)
         self.world.set_goal_markers(goal)
+        self.world.forward()
         self._goal = goal.ravel().astype(np.float64)
         self._steps = 0
         self._start_node_positions = self.world.node_positions()

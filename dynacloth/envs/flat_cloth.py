@@ -35,7 +35,7 @@ class FlatClothTaskConfig:
 class FlatClothEnv(ClothGoalEnv):
     """A folding task: one gripper, action (vx, vy, vz, grip); grip > 0 closes, <= 0 opens."""
 
-    camera = CameraView(lookat=(0.0, 0.0, 0.0), distance=0.85, azimuth=90.0, elevation=-50.0)
+    camera = CameraView(lookat=(0.0, 0.0, 0.0), distance=0.85, azimuth=65.0, elevation=-45.0)
 
     def __init__(self, task_config: FlatClothTaskConfig, **kwargs) -> None:
         self.task_config = task_config

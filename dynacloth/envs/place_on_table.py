@@ -52,7 +52,7 @@ class PlaceOnTableEnv(ClothGoalEnv):
     distance_threshold = 0.10
     goal_points_uv = ((0.0, 0.0), (1.0, 0.0))
     held_corners_uv = ((0.0, 1.0), (1.0, 1.0))
-    camera = CameraView(lookat=(-0.15, 0.0, -0.05), distance=1.1, azimuth=35.0, elevation=-25.0)
+    camera = CameraView(lookat=(-0.15, 0.0, -0.05), distance=1.0, azimuth=20.0, elevation=-30.0)
 
     def __init__(self, task_config: PlaceOnTableConfig | None = None, **kwargs) -> None:
         self.task_config = task_config or PlaceOnTableConfig()
@@ -68,7 +68,7 @@ class PlaceOnTableEnv(ClothGoalEnv):
             cloth_centre=(self._edge_x() - cfg.hang_gap, 0.0, cfg.hang_height - side / 2),
             n_grippers=2,
             n_goals=2,
-            workspace_plane=("x", 0.6),
+            workspace_plane=("x", 0.4),
         )
 
     def _action_dim(self) -> int:

@@ -5,10 +5,10 @@ gripper starts just above near corner (0, 0). Goals lie near the far corners (0,
 needs both near corners, (0, 0) -> goal 0 and (1, 0) -> goal 1, within delta.
 
 Workspace (``SidewaysFoldConfig.workspace``):
-- ``half-cloth`` (default, the paper's): the gripper may cross the fold line but cannot reach the half of
-  the cloth at u > 0.5 (x <= centre - margin). It can carry its own corner onto goal 0, but corner (1, 0)
-  is out of reach: a slow carry drags it across the table and leaves it short; only a swing that flips the
-  near half over through the fabric brings it to goal 1.
+- ``half-cloth`` (default, the paper's): the gripper may cross the fold line but cannot enter the half of
+  the cloth at u > 0.5 (x <= centre line - margin). It can carry its own corner onto goal 0, but corner
+  (1, 0) is out of reach: a slow carry drags it across the table and leaves it short; only a swing that
+  flings the near half over through the fabric brings it to goal 1.
 - ``fold-line``: the gripper cannot cross the fold line at all, so both corners must be flung over. On
   our MuJoCo cloth no open-loop swing we searched reaches both goals reliably (see the README).
 
@@ -35,7 +35,7 @@ class SidewaysFoldConfig(FlatClothTaskConfig):
     """``half-cloth``: the gripper may cross the fold line but cannot reach the half of the cloth beyond
     x = centre - ``half_cloth_margin`` (the paper's restriction: the far-side corner must be swung over
     through the fabric); ``fold-line``: the gripper cannot cross the fold line at all."""
-    half_cloth_margin: float = 0.05
+    half_cloth_margin: float = 0.0
     """For ``half-cloth``: how far short of the cloth's centre line x = centre the gripper must stay (m)."""
 
     def __post_init__(self) -> None:

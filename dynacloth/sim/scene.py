@@ -109,7 +109,7 @@ def _world_xml(config: WorldConfig, layout: SceneLayout) -> str:
         axis, size = layout.workspace_plane
         half = (f"0.0005 {size / 2} {size / 2}", f"{size / 2} 0.0005 {size / 2}")[axis == "y"]
         workspace = f"""<body name="{WORKSPACE_NAME}" mocap="true" pos="0 0 0">
-              <geom type="box" size="{half}" contype="0" conaffinity="0" rgba="0.1 0.8 0.1 0.2"/>
+              <geom type="box" size="{half}" contype="0" conaffinity="0" rgba="0.1 0.8 0.1 0.12"/>
             </body>"""
     return f"""
 <mujoco model="dynacloth">

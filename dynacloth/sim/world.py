@@ -92,6 +92,10 @@ class ClothWorld:
         if self.index.workspace_mocap is not None:
             self.data.mocap_pos[self.index.workspace_mocap] = position
 
+    def forward(self) -> None:
+        """Recompute derived quantities (body positions for rendering) after moving markers by hand."""
+        mujoco.mj_forward(self.model, self.data)
+
     # ----------------------------------------------------------------- control
     def set_grip(self, grip: np.ndarray) -> None:
         """Close (True) or open (False) each gripper. Closing attaches the nearest node within reach."""
