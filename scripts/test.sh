@@ -4,5 +4,5 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup.sh
 VENV=${DYNACLOTH_VENV:-.venv}
-"$VENV/bin/python" -m ruff check dynacloth tests benchmarks
+"$VENV/bin/python" -m ruff check dynacloth tests benchmarks scripts
 exec "$VENV/bin/python" -m pytest "$@"
