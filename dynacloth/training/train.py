@@ -75,7 +75,7 @@ def train(
     envs = [gym.make(env_id, **env_kwargs) for _ in range(config.n_rollout_envs)]
     logger: RunLogger | None = None
     try:
-        trainer = _build_trainer(config, envs, demo_batch)
+        trainer = build_trainer(config, envs, demo_batch)
         if resuming:
             start, best = restore_checkpoint(run_dir, trainer.agent, trainer.buffer, trainer.rngs)
             truncate_progress(run_dir / PROGRESS_FILE, keep_epochs=start)
@@ -118,7 +118,7 @@ def _run_epochs(
     return best
 
 
-def _build_trainer(config: DDPGConfig, envs: list[gym.Env], demos: EpisodeBatch | None) -> Trainer:
+def build_trainer(config: DDPGConfig, envs: list[gym.Env], demos: EpisodeBatch | None) -> Trainer:
     dims, horizon = env_dims(envs[0]), env_horizon(envs[0])
     demo_buffer = None
     if demos is not None:
