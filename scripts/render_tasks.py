@@ -13,7 +13,7 @@ import imageio.v2 as imageio
 import numpy as np
 
 import dynacloth  # noqa: F401
-from dynacloth.demos.commands import MOTIONS
+from dynacloth.demos.motions import REFERENCE_MOTIONS
 from dynacloth.envs import TASKS
 
 FRAME_STEPS = {
@@ -33,7 +33,7 @@ def main() -> None:
     for task in TASKS:
         env = gym.make(task.env_id, render_mode="rgb_array", render_width=400, render_height=300)
         env.reset(seed=args.seed)
-        motion = MOTIONS[(task.name, "swing")]()
+        motion = REFERENCE_MOTIONS[task.name]["swing"]()
         motion.reset(env.unwrapped)
         wanted = FRAME_STEPS[task.name]
         frames = [env.render()] if 0 in wanted else []

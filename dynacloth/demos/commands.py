@@ -14,16 +14,6 @@ from tqdm import tqdm
 from dynacloth.demos import motions
 from dynacloth.envs import task_entry
 
-MOTIONS = {
-    ("diagonal-fold", "swing"): motions.diagonal_carry,
-    ("diagonal-fold", "quasi-static"): motions.diagonal_carry,
-    ("sideways-fold", "swing"): motions.sideways_swing,
-    ("sideways-fold", "quasi-static"): motions.sideways_quasi_static,
-    ("place-on-table", "swing"): motions.place_swing,
-    ("place-on-table", "quasi-static"): motions.place_quasi_static,
-}
-"""The reference motion for each (task, policy); the static task needs no swing, so both are a carry."""
-
 
 def add_rollout_parser(subparsers: Any) -> argparse.ArgumentParser:
     parser = subparsers.add_parser(
@@ -73,7 +63,7 @@ def run_rollout(args: argparse.Namespace) -> int:
 def _play(env: gym.Env, policy: str, task: str, seed: int, frames: list[np.ndarray] | None) -> bool:
     env.reset(seed=seed)
     env.action_space.seed(seed)
-    motion = None if policy == "random" else MOTIONS[(task, policy)]()
+    motion = None if policy == "random" else motions.REFERENCE_MOTIONS[task][policy]()
     if motion is not None:
         motion.reset(env.unwrapped)
     info: dict[str, Any] = {}

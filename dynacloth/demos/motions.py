@@ -272,3 +272,12 @@ def goal_point(goal: int, offset: tuple[float, float, float]) -> Point:
         return env.goal[goal] + np.asarray(offset)
 
     return point
+
+
+REFERENCE_MOTIONS: dict[str, dict[str, Callable[[], ScriptedMotion]]] = {
+    "diagonal-fold": {"swing": diagonal_carry, "quasi-static": lambda: diagonal_carry(speed=0.1)},
+    "sideways-fold": {"swing": sideways_swing, "quasi-static": sideways_quasi_static},
+    "place-on-table": {"swing": place_swing, "quasi-static": place_quasi_static},
+}
+"""Each task's reference motions by policy name. The static task needs no swing: its "swing" is the
+ordinary carry, and its quasi-static one the same carry at 0.1 m/s."""

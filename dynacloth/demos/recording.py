@@ -12,13 +12,6 @@ from dynacloth.demos import motions
 from dynacloth.envs import task_entry
 from dynacloth.replay.episode import EpisodeBatch, validate_episode_batch
 
-REFERENCE_MOTIONS: dict[str, Callable[[], motions.ScriptedMotion]] = {
-    "diagonal-fold": motions.diagonal_carry,
-    "sideways-fold": motions.sideways_swing,
-    "place-on-table": motions.place_swing,
-}
-"""The motion each task's default demonstrations are recorded from."""
-
 ACTION_NOISE = 0.1
 """Std of the Gaussian noise added to the velocity part of each action (10 % of the [-1, 1] range's
 half-width, the paper's "10 % Gaussian noise"); the grip component is left as scripted."""
@@ -81,7 +74,8 @@ def record_default_demos(
     """The paper's demonstrations: ``n_episodes`` successful noisy runs of the task's reference motion."""
     task = task_entry(env_id)
     env = gym.make(task.env_id, **env_kwargs)
-    batch, tries = record_episodes(env, REFERENCE_MOTIONS[task.name], n_episodes, seed=10_000 + seed)
+    motion = motions.REFERENCE_MOTIONS[task.name]["swing"]
+    batch, tries = record_episodes(env, motion, n_episodes, seed=10_000 + seed)
     env.close()
     print(f"recorded {n_episodes} successful demonstrations of {task.name} in {tries} episodes")
     return batch
