@@ -39,6 +39,10 @@ class EpisodeStart:
     """Where to draw the workspace limit plane, if the task draws one."""
 
 
+def _vector_space(size: int) -> gym.spaces.Box:
+    return gym.spaces.Box(-np.inf, np.inf, shape=(size,), dtype=np.float64)
+
+
 def goal_distance(achieved_goal: np.ndarray, desired_goal: np.ndarray) -> np.ndarray:
     """Distance of each goal point, shape (..., n_points), from goals flattened as (..., 3 * n_points)."""
     achieved = np.asarray(achieved_goal, dtype=float)
@@ -90,12 +94,11 @@ class ClothGoalEnv(gym.Env[Observation, np.ndarray]):
         self.goal_nodes = self._goal_nodes()
         self.observation_layout = ObservationLayout(len(self.observed_nodes), self.world.layout.n_grippers)
         goal_dim = 3 * len(self.goal_nodes)
-        vector = lambda n: gym.spaces.Box(-np.inf, np.inf, shape=(n,), dtype=np.float64)  # noqa: E731
         self.observation_space = gym.spaces.Dict(
             {
-                "observation": vector(self.observation_layout.size),
-                "achieved_goal": vector(goal_dim),
-                "desired_goal": vector(goal_dim),
+                "observation": _vector_space(self.observation_layout.size),
+                "achieved_goal": _vector_space(goal_dim),
+                "desired_goal": _vector_space(goal_dim),
             }
         )
         self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(self._action_dim(),), dtype=np.float32)
