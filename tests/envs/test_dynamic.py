@@ -58,8 +58,9 @@ def test_fast_swing_solves_placing(seed: int) -> None:
 
 def test_fast_swing_solves_some_sideways_episodes() -> None:
     # The fling is chaotic: where the unreachable corner lands varies from episode to episode, and the
-    # reference swing solves about a third of them. The claim checked here is existential, over a fixed
-    # set of seeds: some episodes are solved by the swing (the slow carries solve none, tests above).
-    outcomes = [final_info("dynacloth/SidewaysFold-v0", motions.sideways_swing, seed) for seed in range(6)]
+    # reference swing solves about a quarter of them (seeds 1, 2, 6 and 8 of 0-9, some by millimetres,
+    # so ten seeds keep the claim robust to floating-point differences between machines). The claim is
+    # existential: some episodes are solved by the swing, none by the slow carries (tests above).
+    outcomes = [final_info("dynacloth/SidewaysFold-v0", motions.sideways_swing, seed) for seed in range(10)]
     assert any(info["is_success"] for info in outcomes), [info["distance"] for info in outcomes]
     assert not any(info["sim_unstable"] for info in outcomes)
