@@ -75,7 +75,8 @@ class SceneIndex:
 
 
 def _cloth_euler(pose: ClothPose) -> str:
-    # flexcomp grids lie in the local x-y plane; rotating 90 degrees about y maps local x to world -z.
+    # flexcomp grids lie in the local x-y plane; rotating -90 degrees about y stands the grid up in the
+    # world y-z plane (node grid coordinates are recovered geometrically in _index, so the sign is free).
     return "0 0 0" if pose is ClothPose.FLAT else "0 -90 0"
 
 
