@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from dynacloth.replay.demos import load_demos, save_demos
+from dynacloth.replay.demos import METADATA_KEY, load_demos, read_demo_metadata, save_demos
 from dynacloth.replay.episode import EPISODE_KEYS, EpisodeBatch
 
 E, T = 3, 4
@@ -73,3 +73,35 @@ def test_nan_values(tmp_path):
     arrays["action"][1, 2, 0] = np.nan
     with pytest.raises(ValueError, match="'action' contains NaN"):
         load_demos(write(tmp_path / "demos.npz", **arrays))
+
+
+def test_metadata_round_trip_and_files_without_it(tmp_path):
+    metadata = {"env_id": "dynacloth/DiagonalFold-v0", "env_kwargs": {"observed_points": 8}, "seed": 3}
+    path = save_demos(tmp_path / "demos.npz", demo_batch(), metadata=metadata)
+    assert read_demo_metadata(path) == metadata
+    assert load_demos(path).n_episodes == E  # the extra key is ignored by the loader
+    with np.load(path, allow_pickle=False) as archive:
+        assert archive[METADATA_KEY].dtype.kind == "U"
+    assert read_demo_metadata(save_demos(tmp_path / "plain.npz", demo_batch())) == {}
+
+
+def test_metadata_that_is_not_json_is_refused(tmp_path):
+    with pytest.raises(ValueError, match="metadata: must be JSON-serialisable"):
+        save_demos(tmp_path / "demos.npz", demo_batch(), metadata={"noise": float("nan")})
+    with pytest.raises(ValueError, match="metadata: must be JSON-serialisable"):
+        save_demos(tmp_path / "demos.npz", demo_batch(), metadata={"array": np.zeros(2)})
+    assert not (tmp_path / "demos.npz").exists()
+    arrays = dict(zip(EPISODE_KEYS, demo_batch(), strict=True))
+    bad = write(tmp_path / "bad.npz", **arrays, metadata=np.array(["{not json"]))
+    with pytest.raises(ValueError, match="'metadata' is not valid JSON"):
+        read_demo_metadata(bad)
+    listed = write(tmp_path / "list.npz", **arrays, metadata=np.array(["[1, 2]"]))
+    with pytest.raises(ValueError, match="must hold a JSON object"):
+        read_demo_metadata(listed)
+    numbers = write(tmp_path / "numbers.npz", **arrays, metadata=np.zeros(3))
+    with pytest.raises(ValueError, match="1-element string array"):
+        read_demo_metadata(numbers)
+    path = save_demos(tmp_path / "demos.npz", demo_batch(), metadata={"seed": 0})
+    path.write_bytes(path.read_bytes()[:100])
+    with pytest.raises(ValueError, match="truncated or corrupt"):
+        read_demo_metadata(path)
