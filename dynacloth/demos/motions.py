@@ -33,6 +33,9 @@ class MoveTo:
     gain: float = 30.0
     live: bool = False
     """Re-evaluate the target on every step (e.g. a node's current position) instead of once at reset."""
+    via_offset: tuple[float, float, float] | None = None
+    """A detour: first pass through the midpoint between where the segment starts and its target, moved
+    by this offset (never lower than the lower of the two ends), then go on to the target."""
 
 
 @dataclass(frozen=True)
@@ -46,6 +49,11 @@ class Sweep:
     steps: int
     grip: bool
     until: Callable[[ClothGoalEnv, np.ndarray], bool] | None = None
+    expected_steps: int | None = None
+    """How long the sweep usually lasts when ``until`` ends it (default: ``steps``)."""
+    wobble: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    """Velocity added during the first half of the expected steps and subtracted during the second: the
+    path bends sideways and comes back, so a sweep of the expected length ends where it would have."""
 
 
 @dataclass(frozen=True)
@@ -69,6 +77,7 @@ class ScriptedMotion:
     _targets: list[np.ndarray | None] = field(default_factory=list, init=False, repr=False)
     _segment: int = field(default=0, init=False, repr=False)
     _steps_in_segment: int = field(default=0, init=False, repr=False)
+    _via: np.ndarray | None = field(default=None, init=False, repr=False)
 
     def reset(self, env: ClothGoalEnv) -> None:
         """Bind to an environment that has just been reset; targets are fixed from its start state."""
@@ -76,6 +85,7 @@ class ScriptedMotion:
         self._targets = [s.target(env) if isinstance(s, MoveTo) else None for s in self.segments]
         self._segment = 0
         self._steps_in_segment = 0
+        self._via = None
 
     def __call__(self) -> np.ndarray:
         """The next action."""
@@ -92,6 +102,7 @@ class ScriptedMotion:
                 return _action(env, velocity / max_speed, segment.grip)
             self._segment += 1
             self._steps_in_segment = 0
+            self._via = None
         last = self.segments[-1]
         return _action(env, np.zeros(3), last.grip)
 
@@ -101,19 +112,40 @@ class ScriptedMotion:
         dt = env.world_config.physics.control_dt
         if isinstance(segment, MoveTo):
             target = segment.target(env) if segment.live else self._targets[self._segment]
+            if segment.via_offset is not None and self._via is None:
+                via = 0.5 * (gripper + target) + np.asarray(segment.via_offset)
+                via[2] = max(via[2], min(gripper[2], target[2]))
+                self._via = via
+            if self._via is not None and np.isfinite(self._via[0]):
+                if (
+                    np.linalg.norm(self._via - gripper) >= max(segment.tolerance, 0.01)
+                    and self._steps_in_segment < self.max_steps_per_move
+                ):
+                    return _toward(self._via - gripper, segment, dt)
+                self._via = np.full(3, np.nan)  # passed (NaN marks it): head for the target from here
+                self._steps_in_segment = 0  # with a fresh step budget
             offset = target - gripper
             if (
                 np.linalg.norm(offset) < segment.tolerance
                 or self._steps_in_segment >= self.max_steps_per_move
             ):
                 return None
-            # Invariant: gain * dt <= 1, so the gripper never overshoots the target in one step.
-            return np.clip(offset * min(segment.gain, 1.0 / dt), -segment.speed, segment.speed)
+            return _toward(offset, segment, dt)
         if self._steps_in_segment >= segment.steps:
             return None
-        if isinstance(segment, Sweep) and segment.until is not None and segment.until(env, gripper):
+        if not isinstance(segment, Sweep):
+            return np.zeros(3)
+        if segment.until is not None and segment.until(env, gripper):
             return None
-        return np.asarray(segment.velocity, dtype=float) if isinstance(segment, Sweep) else np.zeros(3)
+        half = (segment.expected_steps or segment.steps) // 2
+        step = self._steps_in_segment
+        sign = 1.0 if step < half else -1.0 if step < 2 * half else 0.0
+        return np.asarray(segment.velocity, dtype=float) + sign * np.asarray(segment.wobble, dtype=float)
+
+
+def _toward(offset: np.ndarray, segment: MoveTo, dt: float) -> np.ndarray:
+    # Invariant: gain * dt <= 1, so the gripper never overshoots the target in one step.
+    return np.clip(offset * min(segment.gain, 1.0 / dt), -segment.speed, segment.speed)
 
 
 def _action(env: ClothGoalEnv, velocity: np.ndarray, grip: bool) -> np.ndarray:
@@ -152,16 +184,38 @@ def gripper_start(offset: tuple[float, float, float]) -> Point:
 
 
 # ---------------------------------------------------------------------------------------------- tasks
-def diagonal_carry(lift: float = 0.06, speed: float = 0.5) -> ScriptedMotion:
-    """Diagonal folding: grasp corner A, lift it, carry it over the goal, lower it, let go."""
+def diagonal_carry(
+    lift: float = 0.06,
+    speed: float = 0.5,
+    overshoot: float = 0.0,
+    lower_speed: float = 0.25,
+    settle_steps: int = 10,
+) -> ScriptedMotion:
+    """Diagonal folding: grasp corner A, lift it, carry it over the goal, lower it, let go.
+
+    The corner is laid ``overshoot`` beyond the goal (along the fold direction) and held for
+    ``settle_steps`` before the release. After the release the fold's bending stiffness pushes the corner
+    back by 1-3 cm; an overshoot of 1 cm made that worse, not better: the corner, now at the bottom
+    layer's edge, sprang up and slid off it.
+    """
+
+    def beyond_goal(height: float) -> Point:
+        def point(env: ClothGoalEnv) -> np.ndarray:
+            goal, start = env.goal[0], env.start_node_positions[env.world.index.node_at(0.0, 0.0)]
+            direction = np.append((goal - start)[:2], 0.0)
+            direction /= max(float(np.linalg.norm(direction)), 1e-9)
+            return goal + overshoot * direction + np.array([0.0, 0.0, height])
+
+        return point
 
     return ScriptedMotion(
         [
             MoveTo(node_start(0.0, 0.0, (0.0, 0.0, 0.005)), speed=speed, grip=False, tolerance=0.004),
             Hold(1, grip=True),
             MoveTo(node_start(0.0, 0.0, (0.0, 0.0, lift)), speed=speed, grip=True),
-            MoveTo(goal_point(0, (0.0, 0.0, lift)), speed=speed, grip=True),
-            MoveTo(goal_point(0, (0.0, 0.0, 0.0)), speed=speed / 2, grip=True),
+            MoveTo(beyond_goal(lift), speed=speed, grip=True),
+            MoveTo(beyond_goal(0.0), speed=min(lower_speed, speed), grip=True),
+            Hold(settle_steps, grip=True),
             Hold(1, grip=False),
         ]
     )
@@ -221,7 +275,14 @@ def sideways_swing(
             MoveTo(node_start(grasp_u, 0.0, (0.0, 0.0, 0.005)), speed=0.9, grip=False, tolerance=0.004),
             Hold(1, grip=True),
             MoveTo(lifted, speed=0.9, grip=True),
-            Sweep((sideways_speed, speed, -drop * speed), steps=100, grip=True, until=at_release),
+            # About 8 steps at the default speed: from `back` behind the edge to just short of the fold line.
+            Sweep(
+                (sideways_speed, speed, -drop * speed),
+                steps=100,
+                grip=True,
+                until=at_release,
+                expected_steps=max(1, round((back + 0.15 - release_before_fold) / (speed * 0.02))),
+            ),
             Hold(settle_steps, grip=False),
             MoveTo(node_now(0.0, 0.0, (0.0, 0.0, 0.004)), speed=0.5, grip=False, live=True, tolerance=0.006),
             Hold(1, grip=True),

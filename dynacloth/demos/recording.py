@@ -2,13 +2,12 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 
-from dynacloth.demos import motions
+from dynacloth.demos.demonstrators import MotionFactory, scripted_demonstrator
 from dynacloth.envs import task_entry
 from dynacloth.replay.episode import EpisodeBatch, validate_episode_batch
 
@@ -19,7 +18,7 @@ half-width, the paper's "10 % Gaussian noise"); the grip component is left as sc
 
 def record_episodes(
     env: gym.Env,
-    make_motion: Callable[[], motions.ScriptedMotion],
+    make_motion: MotionFactory,
     n_episodes: int,
     seed: int,
     action_noise: float = ACTION_NOISE,
@@ -28,8 +27,9 @@ def record_episodes(
 ) -> tuple[EpisodeBatch, int]:
     """Play the motion until ``n_episodes`` are kept; returns them and how many episodes were played.
 
-    Episode k is reset with seed ``seed + k``, and the noise comes from a generator seeded with ``seed``,
-    so a recording is reproducible.
+    Episode k is reset with seed ``seed + k``; the action noise and each episode's motion (``make_motion``
+    is called with the generator, so a randomised demonstrator draws from it) come from one generator
+    seeded with ``seed``, so a recording is reproducible.
     """
     if n_episodes < 1:
         raise ValueError(f"n_episodes: must be >= 1, got {n_episodes}")
@@ -47,7 +47,7 @@ def record_episodes(
             )
         obs, _ = env.reset(seed=seed + tries)
         tries += 1
-        motion = make_motion()
+        motion = make_motion(rng)
         motion.reset(unwrapped)
         episode = {"obs": [obs["observation"]], "achieved_goal": [obs["achieved_goal"]]}
         episode.update(desired_goal=[], action=[], is_success=[])
@@ -74,8 +74,8 @@ def record_default_demos(
     """The paper's demonstrations: ``n_episodes`` successful noisy runs of the task's reference motion."""
     task = task_entry(env_id)
     env = gym.make(task.env_id, **env_kwargs)
-    motion = motions.REFERENCE_MOTIONS[task.name]["swing"]
-    batch, tries = record_episodes(env, motion, n_episodes, seed=10_000 + seed)
+    demonstrator = scripted_demonstrator(task.name, max_speed=env.unwrapped.world_config.gripper.max_speed)
+    batch, tries = record_episodes(env, demonstrator, n_episodes, seed=10_000 + seed)
     env.close()
     print(f"recorded {n_episodes} successful demonstrations of {task.name} in {tries} episodes")
     return batch

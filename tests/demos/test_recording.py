@@ -13,8 +13,8 @@ from dynacloth.replay.demos import load_demos, save_demos
 
 def test_recorded_episodes_are_successful_reproducible_and_round_trip(tmp_path) -> None:
     env = gym.make("dynacloth/DiagonalFold-v0")
-    batch, tries = record_episodes(env, motions.diagonal_carry, n_episodes=2, seed=3)
-    again, _ = record_episodes(env, motions.diagonal_carry, n_episodes=2, seed=3)
+    batch, tries = record_episodes(env, lambda rng: motions.diagonal_carry(), n_episodes=2, seed=3)
+    again, _ = record_episodes(env, lambda rng: motions.diagonal_carry(), n_episodes=2, seed=3)
     assert tries >= 2
     assert batch.obs.shape == (2, 201, 55) and batch.action.shape == (2, 200, 4)
     assert batch.desired_goal.shape == (2, 200, 3) and batch.achieved_goal.shape == (2, 201, 3)
@@ -22,7 +22,9 @@ def test_recorded_episodes_are_successful_reproducible_and_round_trip(tmp_path) 
     for key in batch._fields:
         np.testing.assert_array_equal(getattr(batch, key), getattr(again, key))
     # The noise really is there: actions differ from the noiseless script's.
-    clean, _ = record_episodes(env, motions.diagonal_carry, n_episodes=1, seed=3, action_noise=0.0)
+    clean, _ = record_episodes(
+        env, lambda rng: motions.diagonal_carry(), n_episodes=1, seed=3, action_noise=0.0
+    )
     assert not np.allclose(clean.action[0], batch.action[0])
     loaded = load_demos(save_demos(tmp_path / "demos.npz", batch))
     for key in batch._fields:
@@ -32,4 +34,4 @@ def test_recorded_episodes_are_successful_reproducible_and_round_trip(tmp_path) 
 def test_recording_gives_up_with_a_clear_error() -> None:
     env = gym.make("dynacloth/SidewaysFold-v0")
     with pytest.raises(RuntimeError, match="successful episodes in 1 tries"):
-        record_episodes(env, motions.sideways_quasi_static, n_episodes=1, seed=0, max_tries=1)
+        record_episodes(env, lambda rng: motions.sideways_quasi_static(), n_episodes=1, seed=0, max_tries=1)

@@ -1,0 +1,101 @@
+"""Table 1's randomisation modes change how the gripper travels, never where a motion starts or ends."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+from dynacloth.demos import motions
+from dynacloth.demos.demonstrators import scripted_demonstrator
+from dynacloth.demos.randomisation import MODES, MotionRandomisation, randomise
+
+
+def gripper_path(mode: str, seed: int = 0) -> tuple[np.ndarray, list[int], dict]:
+    """Noise-free rollout of the diagonal demonstrator: gripper positions, segment index per step, info."""
+    env = gym.make("dynacloth/DiagonalFold-v0").unwrapped
+    env.reset(seed=seed)
+    motion = scripted_demonstrator("diagonal-fold", mode)(np.random.default_rng(7))
+    motion.reset(env)
+    positions, segments, info = [], [], {}
+    for _ in range(env.horizon):
+        action = motion()
+        segments.append(motion._segment)
+        _, _, _, _, info = env.step(action)
+        positions.append(env.world.gripper_positions()[0].copy())
+    return np.array(positions), segments, info
+
+
+def segment_ends(positions: np.ndarray, segments: list[int]) -> np.ndarray:
+    """Gripper position at the last step of every segment, and the final one."""
+    ends = [positions[i] for i in range(1, len(segments)) if segments[i] != segments[i - 1]]
+    return np.array([*ends, positions[-1]])
+
+
+@pytest.mark.parametrize("mode", MODES[1:])
+def test_modes_keep_the_waypoints_but_change_the_path(mode: str) -> None:
+    reference, reference_segments, _ = gripper_path("none")
+    randomised, segments, info = gripper_path(mode)  # success is Table 1's measure, not an invariant
+    ends, reference_ends = segment_ends(randomised, segments), segment_ends(reference, reference_segments)
+    assert ends.shape == reference_ends.shape
+    # Every segment ends within the MoveTo tolerance (5 mm) of the same waypoint, plus the cloth's
+    # slightly different response to a different path (the carry's start is the grasped corner).
+    np.testing.assert_allclose(ends, reference_ends, atol=0.015)
+    length = min(len(reference), len(randomised))
+    if "trajectory" in mode:
+        assert np.max(np.linalg.norm(randomised[:length] - reference[:length], axis=1)) > 0.01
+    if "speed" in mode:
+        assert segments != reference_segments  # segments end on other steps
+    assert not info["sim_unstable"]
+
+
+def test_sweeps_bend_and_come_back() -> None:
+    sweep = motions.Sweep((0.0, 1.0, 0.2), steps=6, grip=True)
+    motion = randomise(
+        motions.ScriptedMotion([sweep]), MotionRandomisation(mode="trajectory"), np.random.default_rng(3)
+    )
+    (bent,) = motion.segments
+    velocity, wobble = np.array(bent.velocity), np.array(bent.wobble)
+    assert np.linalg.norm(wobble) > 0 and abs(np.dot(wobble, velocity)) < 1e-9
+    half = bent.steps // 2
+    displacement = half * (velocity + wobble) + half * (velocity - wobble)
+    np.testing.assert_allclose(displacement, 6 * np.array(sweep.velocity))
+
+
+def test_speed_keeps_a_sweeps_distance_and_the_speed_cap() -> None:
+    sweep = motions.Sweep((0.0, 1.5, 0.0), steps=4, grip=True)
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        (fast,) = randomise(motions.ScriptedMotion([sweep]), MotionRandomisation(mode="speed"), rng).segments
+        np.testing.assert_allclose(np.array(fast.velocity) * fast.steps, np.array(sweep.velocity) * 4)
+        assert np.max(np.abs(fast.velocity)) <= 2.0 + 1e-9
+
+
+def test_same_generator_state_same_perturbation() -> None:
+    make = scripted_demonstrator("sideways-fold", "speed+trajectory")
+    first, second = make(np.random.default_rng(5)), make(np.random.default_rng(5))
+
+    def drawn(segment) -> tuple:
+        names = ("speed", "via_offset", "velocity", "wobble", "steps", "expected_steps")
+        return tuple(getattr(segment, name, None) for name in names)
+
+    assert [drawn(s) for s in first.segments] == [drawn(s) for s in second.segments]
+    assert [drawn(s) for s in first.segments] != [drawn(s) for s in make(np.random.default_rng(6)).segments]
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"mode": "fast"}, "mode"),
+        ({"speed_range": (0.0, 1.0)}, "speed_range"),
+        ({"detour": -0.1}, "detour"),
+    ],
+)
+def test_bad_randomisation_is_refused(kwargs, message) -> None:
+    with pytest.raises(ValueError, match=message):
+        MotionRandomisation(**kwargs)
+
+
+def test_unknown_task_is_refused() -> None:
+    with pytest.raises(ValueError, match="no scripted demonstrator"):
+        scripted_demonstrator("fold-a-shirt")
