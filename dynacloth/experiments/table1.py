@@ -1,0 +1,179 @@
+"""The paper's Table 1: success of each task's scripted demonstrator under each randomisation mode.
+
+Every (task, mode, repeat) cell plays ``episodes`` noisy episodes of the demonstrator; the table reports
+the mean and standard deviation over repeats of the share that succeeded, beside the paper's figures.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from dynacloth.demos.randomisation import MODES
+
+TASKS: tuple[str, ...] = ("diagonal-fold", "sideways-fold", "place-on-table")
+PAPER_TABLE1: dict[str, dict[str, tuple[float, float]]] = {
+    "none": {"diagonal-fold": (1.00, 0.00), "sideways-fold": (0.99, 0.01), "place-on-table": (0.52, 0.04)},
+    "speed": {"diagonal-fold": (0.99, 0.01), "sideways-fold": (0.41, 0.07), "place-on-table": (0.41, 0.06)},
+    "trajectory": {
+        "diagonal-fold": (1.00, 0.00),
+        "sideways-fold": (0.12, 0.03),
+        "place-on-table": (0.09, 0.05),
+    },
+    "speed+trajectory": {
+        "diagonal-fold": (1.00, 0.00),
+        "sideways-fold": (0.08, 0.04),
+        "place-on-table": (0.14, 0.02),
+    },
+}
+"""Jangir et al. (2020), Table 1: mean +- std success over 3 x 100 episodes (SOFA cloth)."""
+
+
+@dataclass(frozen=True)
+class Table1Config:
+    episodes: int = 100
+    """Episodes per (task, mode, repeat) cell."""
+    repeats: int = 3
+    tasks: tuple[str, ...] = TASKS
+    modes: tuple[str, ...] = MODES
+    action_noise: float = 0.1
+    """Std of the Gaussian noise on the velocity actions, as in the recorded demonstrations."""
+    seed: int = 0
+    """Repeat r of a cell resets its episodes with seeds seed + 100_000 * r + k, for k < episodes."""
+    workers: int = 1
+    """Processes playing cells side by side."""
+
+    def __post_init__(self) -> None:
+        for name in ("episodes", "repeats", "workers"):
+            if getattr(self, name) < 1:
+                raise ValueError(f"{name}: must be >= 1, got {getattr(self, name)}")
+        unknown = [mode for mode in self.modes if mode not in MODES]
+        if unknown or not self.modes:
+            raise ValueError(f"modes: must be a non-empty subset of {list(MODES)}, got {list(self.modes)}")
+        bad_tasks = [task for task in self.tasks if task not in TASKS]
+        if bad_tasks or not self.tasks:
+            raise ValueError(f"tasks: must be a non-empty subset of {list(TASKS)}, got {list(self.tasks)}")
+        if not self.action_noise >= 0.0:
+            raise ValueError(f"action_noise: must be >= 0, got {self.action_noise}")
+
+
+@dataclass(frozen=True)
+class Cell:
+    task: str
+    mode: str
+    repeat: int
+    successes: int
+    episodes: int
+    seconds: float
+
+
+def play_cell(task: str, mode: str, repeat: int, config: Table1Config) -> Cell:
+    """Play one cell's episodes (in this process) and count the successes at the final step."""
+    import gymnasium as gym
+
+    import dynacloth  # noqa: F401  (registers the environments in a worker process)
+    from dynacloth.demos.demonstrators import scripted_demonstrator
+    from dynacloth.demos.recording import record_episodes
+    from dynacloth.envs import task_entry
+
+    start = time.perf_counter()
+    env = gym.make(task_entry(task).env_id)
+    demonstrator = scripted_demonstrator(task, mode, max_speed=env.unwrapped.world_config.gripper.max_speed)
+    batch, _ = record_episodes(
+        env,
+        demonstrator,
+        config.episodes,
+        seed=config.seed + 100_000 * repeat,
+        action_noise=config.action_noise,
+        only_successful=False,
+    )
+    env.close()
+    successes = int(batch.is_success[:, -1].sum())
+    return Cell(task, mode, repeat, successes, config.episodes, time.perf_counter() - start)
+
+
+def run_table1(config: Table1Config, progress_bar: bool = True) -> list[Cell]:
+    """Every cell of the table, in task, mode, repeat order."""
+    jobs = [(t, m, r) for t in config.tasks for m in config.modes for r in range(config.repeats)]
+    bar = tqdm(total=len(jobs), desc="table 1 cells", unit="cell", disable=not progress_bar)
+    cells: dict[tuple[str, str, int], Cell] = {}
+    if config.workers == 1:
+        for job in jobs:
+            cells[job] = play_cell(*job, config)
+            bar.set_postfix_str(f"{job[0]} {job[1]}: {cells[job].successes}/{config.episodes}")
+            bar.update()
+    else:
+        with ProcessPoolExecutor(max_workers=config.workers) as pool:
+            futures = {job: pool.submit(play_cell, *job, config) for job in jobs}
+            for job, future in futures.items():
+                cells[job] = future.result()
+                bar.update()
+    bar.close()
+    return [cells[job] for job in jobs]
+
+
+def summarise(cells: list[Cell]) -> dict[str, dict[str, dict[str, float]]]:
+    """{mode: {task: {"mean", "std", "episodes"}}} of per-repeat success rates (std over repeats)."""
+    summary: dict[str, dict[str, dict[str, float]]] = {}
+    for mode in dict.fromkeys(cell.mode for cell in cells):
+        for task in dict.fromkeys(cell.task for cell in cells):
+            rates = [c.successes / c.episodes for c in cells if c.mode == mode and c.task == task]
+            if rates:
+                summary.setdefault(mode, {})[task] = {
+                    "mean": float(np.mean(rates)),
+                    "std": float(np.std(rates)),
+                    "episodes": float(sum(c.episodes for c in cells if c.mode == mode and c.task == task)),
+                }
+    return summary
+
+
+def markdown_table(cells: list[Cell]) -> str:
+    """Our mean +- std per cell, the paper's figure beside it."""
+    summary = summarise(cells)
+    tasks = list(dict.fromkeys(cell.task for cell in cells))
+    lines = [
+        "| randomisation | " + " | ".join(f"{task} (ours / paper)" for task in tasks) + " |",
+        "|---|" + "---|" * len(tasks),
+    ]
+    for mode, row in summary.items():
+        entries = []
+        for task in tasks:
+            ours = row[task]
+            paper_mean, paper_std = PAPER_TABLE1[mode][task]
+            entries.append(f"{ours['mean']:.2f} ± {ours['std']:.2f} / {paper_mean:.2f} ± {paper_std:.2f}")
+        lines.append(f"| {mode} | " + " | ".join(entries) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def write_table1(out_dir: str | os.PathLike[str], config: Table1Config, cells: list[Cell]) -> Path:
+    """Write table1.json (config, every cell, summary, paper figures) and table1.md; return out_dir."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    wall = sum(cell.seconds for cell in cells)
+    record = {
+        "config": asdict(config),
+        "cells": [asdict(cell) for cell in cells],
+        "summary": summarise(cells),
+        "paper": {mode: {t: list(v) for t, v in row.items()} for mode, row in PAPER_TABLE1.items()},
+        "cell_seconds_total": wall,
+    }
+    _write_atomically(out / "table1.json", json.dumps(record, indent=2) + "\n")
+    header = (
+        f"Scripted demonstrators: success over {config.repeats} x {config.episodes} episodes "
+        f"(mean ± std over repeats), action noise {config.action_noise}; {wall:.0f} s of episodes.\n\n"
+    )
+    _write_atomically(out / "table1.md", header + markdown_table(cells))
+    return out
+
+
+def _write_atomically(path: Path, text: str) -> None:
+    temporary = path.with_name(path.name + ".tmp")
+    temporary.write_text(text)
+    os.replace(temporary, path)
