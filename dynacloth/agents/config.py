@@ -145,6 +145,43 @@ class DDPGConfig:
         return cls(**values)
 
 
+def parse_overrides(assignments: list[str]) -> dict[str, Any]:
+    """``["batch_size=256", "lambda2=none"]`` -> ``{"batch_size": 256, "lambda2": None}``.
+
+    Values are converted to the field's declared type (``none`` for an optional field, ``true``/``false``
+    for a boolean); an unknown field or a value of the wrong type raises ValueError naming it.
+    """
+    hints = typing.get_type_hints(DDPGConfig)
+    overrides: dict[str, Any] = {}
+    for assignment in assignments:
+        name, sep, text = assignment.partition("=")
+        name = name.strip().replace("-", "_")
+        if not sep or not name:
+            raise ValueError(f"config override {assignment!r} is not of the form field=value")
+        if name not in hints:
+            raise ValueError(f"DDPGConfig has no field {name!r} (override {assignment!r})")
+        overrides[name] = _convert(name, text.strip(), _allowed_types(hints[name]))
+    return overrides
+
+
+def _convert(name: str, text: str, allowed: tuple[type, ...]) -> Any:
+    if text.lower() == "none" and type(None) in allowed:
+        return None
+    for kind in allowed:
+        if kind is bool:
+            if text.lower() in ("true", "false"):
+                return text.lower() == "true"
+        elif kind in (int, float):
+            try:
+                return kind(text)
+            except ValueError:
+                continue
+        elif kind is str:
+            return text
+    names = " or ".join(kind.__name__ for kind in allowed)
+    raise ValueError(f"DDPGConfig.{name} must be {names}, got {text!r}")
+
+
 def _check_types(config: DDPGConfig) -> None:
     hints = typing.get_type_hints(DDPGConfig)
     for field in dataclasses.fields(config):

@@ -11,7 +11,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from dynacloth.agents.config import METHODS, DDPGConfig
+from dynacloth.agents.config import METHODS, DDPGConfig, parse_overrides
 from dynacloth.replay.episode import EpisodeBatch
 
 DEFAULT_DEMO_EPISODES = 20
@@ -41,6 +41,14 @@ def add_train_parser(subparsers: Any) -> argparse.ArgumentParser:
     parser.add_argument("--device", choices=("cpu", "cuda", "auto"), default=DDPGConfig.device)
     parser.add_argument(
         "--torch-threads", type=int, default=DDPGConfig.torch_threads, help="torch CPU threads"
+    )
+    parser.add_argument(
+        "--set",
+        dest="overrides",
+        nargs="+",
+        default=[],
+        metavar="FIELD=VALUE",
+        help="override any DDPGConfig field, e.g. --set batch_size=256 hidden_layers=3",
     )
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     parser.set_defaults(func=run_train)
@@ -90,15 +98,17 @@ def default_demos(env_id: str, env_kwargs: dict[str, Any], seed: int) -> Episode
 
 
 def config_from_args(args: argparse.Namespace) -> DDPGConfig:
-    """The paper's defaults with the command line's method, seed, epochs, rollout envs and device."""
-    return DDPGConfig(
-        method=args.method,
-        seed=args.seed,
-        n_epochs=args.epochs,
-        n_rollout_envs=args.n_rollout_envs,
-        device=args.device,
-        torch_threads=args.torch_threads,
-    )
+    """The paper's defaults with the command line's method, seed, epochs, rollout envs, device and
+    --set overrides (which win over the named options)."""
+    named = {
+        "method": args.method,
+        "seed": args.seed,
+        "n_epochs": args.epochs,
+        "n_rollout_envs": args.n_rollout_envs,
+        "device": args.device,
+        "torch_threads": args.torch_threads,
+    }
+    return DDPGConfig(**{**named, **parse_overrides(getattr(args, "overrides", []))})
 
 
 def run_train(args: argparse.Namespace) -> int:
