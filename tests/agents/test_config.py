@@ -84,3 +84,32 @@ def test_every_field_has_a_docstring():
     for field in dataclasses.fields(DDPGConfig):
         declaration = source.index(f"    {field.name}: ")
         assert source[source.index("\n", declaration) + 1 :].lstrip().startswith('"""'), field.name
+
+
+def test_command_line_overrides_are_typed_by_field():
+    overrides = config_module.parse_overrides(
+        ["batch_size=256", "actor-lr=3e-4", "lambda2=none", "q_filter=false", "method=ddpg-her"]
+    )
+    assert overrides == {
+        "batch_size": 256,
+        "actor_lr": 3e-4,
+        "lambda2": None,
+        "q_filter": False,
+        "method": "ddpg-her",
+    }
+    assert DDPGConfig(**overrides).batch_size == 256
+
+
+@pytest.mark.parametrize(
+    ("assignment", "message"),
+    [
+        ("batch_size", "field=value"),
+        ("learning_starts=5", "no field 'learning_starts'"),
+        ("batch_size=2.5", r"batch_size must be int"),
+        ("q_filter=maybe", r"q_filter must be bool"),
+        ("gamma=none", r"gamma must be float"),
+    ],
+)
+def test_bad_overrides_name_the_field(assignment, message):
+    with pytest.raises(ValueError, match=message):
+        config_module.parse_overrides([assignment])
