@@ -8,7 +8,7 @@ from collections.abc import Callable, Sequence
 
 from dynacloth.demos.commands import add_rollout_parser
 from dynacloth.demos.dataset_commands import add_demos_parser
-from dynacloth.experiments.commands import add_table1_parser
+from dynacloth.experiments.commands import add_plot_parser, add_table1_parser
 
 ParserHook = Callable[[argparse._SubParsersAction], None]
 
@@ -31,7 +31,13 @@ def build_parser() -> argparse.ArgumentParser:
         prog="dynacloth", description="Dynamic cloth manipulation on MuJoCo: tasks, demonstrations, agents."
     )
     subparsers = parser.add_subparsers(dest="command", required=True)
-    for hook in [add_rollout_parser, add_demos_parser, add_table1_parser, *_optional_hooks()]:
+    for hook in [
+        add_rollout_parser,
+        add_demos_parser,
+        add_table1_parser,
+        add_plot_parser,
+        *_optional_hooks(),
+    ]:
         hook(subparsers)
     return parser
 

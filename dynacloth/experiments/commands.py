@@ -1,4 +1,4 @@
-"""The ``table1`` sub-command."""
+"""The ``table1`` and ``plot`` sub-commands."""
 
 from __future__ import annotations
 
@@ -8,6 +8,7 @@ from pathlib import Path
 from typing import Any
 
 from dynacloth.demos.randomisation import MODES
+from dynacloth.experiments.curves import GROUP_FIELDS, find_runs, group_curves, read_run
 from dynacloth.experiments.table1 import TASKS, Table1Config, markdown_table, run_table1, write_table1
 
 
@@ -48,4 +49,32 @@ def run_table1_command(args: argparse.Namespace) -> int:
     print(
         f"wall time {time.perf_counter() - start:.0f} s; wrote {out / 'table1.json'} and {out / 'table1.md'}"
     )
+    return 0
+
+
+def add_plot_parser(subparsers: Any) -> argparse.ArgumentParser:
+    parser = subparsers.add_parser(
+        "plot",
+        help="learning curves of training runs (median over seeds bold, each seed lighter)",
+        description="Read progress.csv and params.json of every run under the given folders; write "
+        "NAME.png (one subplot per task) and NAME.md (a summary table) to --out.",
+    )
+    parser.add_argument("runs", nargs="+", type=Path, help="run directories or folders holding them")
+    parser.add_argument("--out", type=Path, default=Path("figures"))
+    parser.add_argument("--name", default="learning_curves", help="file name stem of the outputs")
+    parser.add_argument("--group-by", choices=GROUP_FIELDS, default="method")
+    parser.add_argument("--title", default="")
+    parser.set_defaults(func=run_plot_command)
+    return parser
+
+
+def run_plot_command(args: argparse.Namespace) -> int:
+    from dynacloth.experiments.plot import curve_table, plot_groups  # lazy: matplotlib
+
+    groups = group_curves([read_run(path) for path in find_runs(args.runs)], group_by=args.group_by)
+    figure = plot_groups(groups, args.out / f"{args.name}.png", title=args.title)
+    table = curve_table(groups)
+    (args.out / f"{args.name}.md").write_text(table)
+    print(table, end="")
+    print(f"wrote {figure} and {args.out / (args.name + '.md')}")
     return 0

@@ -1,0 +1,109 @@
+"""Learning curves read back from run directories: test success per epoch, grouped over seeds.
+
+Only what runs wrote is read (``params.json`` and ``progress.csv``), so curves can be drawn for runs made
+on other machines or by older versions.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from dynacloth.training.logger import PROGRESS_FILE, read_progress
+
+GROUP_FIELDS: tuple[str, ...] = ("method", "observed_points")
+SUCCESS_COLUMN = "test/success_rate"
+
+
+@dataclass(frozen=True)
+class RunCurve:
+    run_dir: Path
+    env_id: str
+    method: str
+    observed_points: int | None
+    seed: int
+    epochs: np.ndarray
+    success: np.ndarray
+    env_steps: np.ndarray
+    wall_seconds: float
+
+
+@dataclass(frozen=True)
+class CurveGroup:
+    """Runs of one task and one value of the grouping field; ``seeds`` is (n_runs, n_epochs) with NaN
+    past the end of shorter runs, and the median is taken over the runs that reached each epoch."""
+
+    env_id: str
+    label: str
+    runs: tuple[RunCurve, ...]
+    epochs: np.ndarray
+    seeds: np.ndarray
+
+    @property
+    def median(self) -> np.ndarray:
+        return np.nanmedian(self.seeds, axis=0)
+
+
+def read_run(run_dir: str | Path) -> RunCurve:
+    """One run's curve; ValueError naming the file if params.json or progress.csv is missing or empty."""
+    run_dir = Path(run_dir)
+    params_path, progress_path = run_dir / "params.json", run_dir / PROGRESS_FILE
+    if not params_path.is_file() or not progress_path.is_file():
+        raise ValueError(f"{run_dir}: not a training run (needs params.json and {PROGRESS_FILE})")
+    params = json.loads(params_path.read_text())
+    rows = read_progress(progress_path)
+    if not rows:
+        raise ValueError(f"{progress_path}: no epochs logged yet")
+    if SUCCESS_COLUMN not in rows[0]:
+        raise ValueError(f"{progress_path}: no {SUCCESS_COLUMN!r} column")
+    config = params["config"]
+    points = params.get("env_kwargs", {}).get("observed_points")
+    return RunCurve(
+        run_dir=run_dir,
+        env_id=params["env_id"],
+        method=config["method"],
+        observed_points=None if points is None else int(points),
+        seed=int(config["seed"]),
+        epochs=np.array([row["epoch"] for row in rows], dtype=int),
+        success=np.array([row[SUCCESS_COLUMN] for row in rows]),
+        env_steps=np.array([row.get("total/env_steps", math.nan) for row in rows]),
+        wall_seconds=float(sum(row.get("time/epoch_s", 0.0) for row in rows)),
+    )
+
+
+def find_runs(paths: list[str | Path]) -> list[Path]:
+    """Run directories among ``paths`` and below them (any folder holding a progress.csv)."""
+    found: list[Path] = []
+    for path in map(Path, paths):
+        if not path.exists():
+            raise ValueError(f"{path} does not exist")
+        candidates = [path] if (path / PROGRESS_FILE).is_file() else []
+        candidates += sorted(p.parent for p in path.rglob(PROGRESS_FILE) if p.parent != path)
+        found += [c for c in candidates if c not in found]
+    if not found:
+        raise ValueError(f"no training runs (folders with {PROGRESS_FILE}) under {[str(p) for p in paths]}")
+    return found
+
+
+def group_curves(runs: list[RunCurve], group_by: str = "method") -> list[CurveGroup]:
+    """Runs grouped by task and ``group_by`` (``method`` or ``observed_points``), in first-seen order."""
+    if group_by not in GROUP_FIELDS:
+        raise ValueError(f"group_by: must be one of {list(GROUP_FIELDS)}, got {group_by!r}")
+    keyed: dict[tuple[str, str], list[RunCurve]] = {}
+    for run in runs:
+        value = getattr(run, group_by)
+        label = f"{value} points" if group_by == "observed_points" else str(value)
+        keyed.setdefault((run.env_id, label), []).append(run)
+    groups = []
+    for (env_id, label), members in keyed.items():
+        members.sort(key=lambda run: run.seed)
+        length = max(len(run.epochs) for run in members)
+        seeds = np.full((len(members), length), np.nan)
+        for row, run in enumerate(members):
+            seeds[row, : len(run.success)] = run.success
+        groups.append(CurveGroup(env_id, label, tuple(members), np.arange(length), seeds))
+    return groups

@@ -1,0 +1,84 @@
+"""Learning curves are read back from run folders and drawn from exactly those numbers."""
+
+from __future__ import annotations
+
+import csv
+import json
+
+import numpy as np
+import pytest
+
+from dynacloth.cli import main
+from dynacloth.experiments.curves import find_runs, group_curves, read_run
+
+
+def fake_run(folder, env_id, method, seed, success, points=None):
+    folder.mkdir(parents=True)
+    kwargs = {} if points is None else {"observed_points": points}
+    params = {"config": {"method": method, "seed": seed}, "env_id": env_id, "env_kwargs": kwargs}
+    (folder / "params.json").write_text(json.dumps(params))
+    with open(folder / "progress.csv", "w", newline="") as handle:
+        writer = csv.writer(handle)
+        writer.writerow(["epoch", "test/success_rate", "total/env_steps", "time/epoch_s"])
+        for epoch, value in enumerate(success):
+            writer.writerow([epoch, value, 4000 * (epoch + 1), 10.0])
+    return folder
+
+
+@pytest.fixture
+def sweep(tmp_path):
+    fake_run(tmp_path / "a" / "s0", "dynacloth/SidewaysFold-v0", "ddpg-demo-her", 0, [0.0, 0.5, 1.0])
+    fake_run(tmp_path / "a" / "s1", "dynacloth/SidewaysFold-v0", "ddpg-demo-her", 1, [0.0, 0.1, 0.3])
+    fake_run(tmp_path / "a" / "s2", "dynacloth/SidewaysFold-v0", "ddpg-demo-her", 2, [0.2, 0.3])
+    fake_run(tmp_path / "b" / "s0", "dynacloth/SidewaysFold-v0", "ddpg-her", 0, [0.0, 0.0, 0.1])
+    fake_run(tmp_path / "c" / "s0", "dynacloth/DiagonalFold-v0", "ddpg-her", 0, [0.4, 0.9, 1.0])
+    return tmp_path
+
+
+def test_groups_hold_every_seed_and_their_median(sweep):
+    groups = group_curves([read_run(path) for path in find_runs([sweep])])
+    assert [(g.env_id.split("/")[1], g.label) for g in groups] == [
+        ("SidewaysFold-v0", "ddpg-demo-her"),
+        ("SidewaysFold-v0", "ddpg-her"),
+        ("DiagonalFold-v0", "ddpg-her"),
+    ]
+    demo_her = groups[0]
+    np.testing.assert_allclose(demo_her.seeds[:, :2], [[0.0, 0.5], [0.0, 0.1], [0.2, 0.3]])
+    assert np.isnan(demo_her.seeds[2, 2])  # the shorter run is padded, not extended
+    np.testing.assert_allclose(demo_her.median, [0.0, 0.3, 0.65])
+
+
+def test_figure_draws_those_numbers(sweep):
+    from dynacloth.experiments.plot import build_figure
+
+    figure = build_figure(group_curves([read_run(p) for p in find_runs([sweep])]))
+    sideways, diagonal = figure.axes
+    curves = [line.get_ydata() for line in sideways.get_lines()]
+    # Three light seed lines and the bold median for the first group, then one seed and its median.
+    assert len(curves) == 6
+    np.testing.assert_allclose(curves[3], [0.0, 0.3, 0.65])
+    assert sideways.get_lines()[3].get_linewidth() > sideways.get_lines()[0].get_linewidth()
+    np.testing.assert_allclose(diagonal.get_lines()[-1].get_ydata(), [0.4, 0.9, 1.0])
+
+
+def test_plot_command_writes_the_figure_and_a_table(sweep, capsys):
+    assert main(["plot", str(sweep / "a"), str(sweep / "c"), "--out", str(sweep / "fig")]) == 0
+    assert (sweep / "fig" / "learning_curves.png").stat().st_size > 1000
+    table = (sweep / "fig" / "learning_curves.md").read_text()
+    assert "| SidewaysFold-v0 | ddpg-demo-her | 3 | 3 | 0.65 | 0.65 | 10,667 |" in table
+    assert "DiagonalFold-v0" in capsys.readouterr().out
+
+
+def test_group_by_observed_points(tmp_path):
+    for points in (4, 8):
+        fake_run(tmp_path / f"p{points}", "dynacloth/DiagonalFold-v0", "ddpg-demo-her", 0, [0.1], points)
+    groups = group_curves([read_run(p) for p in find_runs([tmp_path])], group_by="observed_points")
+    assert [g.label for g in groups] == ["4 points", "8 points"]
+
+
+def test_folders_without_runs_are_refused(tmp_path, capsys):
+    (tmp_path / "empty").mkdir()
+    assert main(["plot", str(tmp_path / "empty"), "--out", str(tmp_path / "fig")]) == 2
+    assert "no training runs" in capsys.readouterr().err
+    with pytest.raises(ValueError, match="group_by"):
+        group_curves([], group_by="colour")
