@@ -51,10 +51,17 @@ _ALIASES = {"diagonal": "diagonal-fold", "sideways": "sideways-fold", "placing":
 
 
 def register_all() -> None:
-    """Register every task with Gymnasium (idempotent)."""
+    """Register every task with Gymnasium (idempotent), with ClothVectorEnv as its vector entry point."""
+    from dynacloth.envs.vector import vector_entry_point
+
     for task in TASKS:
         if task.env_id not in gym.registry:
-            gym.register(id=task.env_id, entry_point=task.entry_point, max_episode_steps=task.horizon)
+            gym.register(
+                id=task.env_id,
+                entry_point=task.entry_point,
+                vector_entry_point=vector_entry_point(task.env_id),
+                max_episode_steps=task.horizon,
+            )
 
 
 def task_entry(name: str) -> TaskEntry:
