@@ -41,15 +41,21 @@ class Trainer:
         self.agent.update_normalisers(batch.obs, batch.goal)
 
     def collect(self, first_episode: int) -> EpisodeBatch:
-        """n_rollout_envs exploring episodes, stored in the replay buffer."""
+        """n_rollout_envs exploring episodes; those that did not diverge are stored in the replay buffer."""
         seeds = [
             episode_seed(self.config.seed, TRAIN_STREAM, first_episode + i)
             for i in range(self.config.n_rollout_envs)
         ]
         rng = self.rngs["explore"]
-        episodes = run_episodes(self.envs, lambda o, g: self.agent.explore(o, g, rng), seeds, self.horizon)
-        self.buffer.store(episodes)
-        self.update_normalisers(episodes)
+        diverged: list[int] = []
+        episodes = run_episodes(
+            self.envs, lambda o, g: self.agent.explore(o, g, rng), seeds, self.horizon, diverged=diverged
+        )
+        kept = [i for i in range(episodes.n_episodes) if i not in diverged]
+        if kept:
+            stored = EpisodeBatch(*(array[kept] for array in episodes))
+            self.buffer.store(stored)
+            self.update_normalisers(stored)
         return episodes
 
     def sample_batch(self) -> tuple[TransitionBatch, int]:

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Callable, Sequence
+from concurrent.futures import ThreadPoolExecutor
 from typing import Any
 
 import gymnasium as gym
@@ -63,8 +65,14 @@ def run_episodes(
     seeds: Sequence[int],
     horizon: int,
     frames: list[Any] | None = None,
+    diverged: list[int] | None = None,
 ) -> EpisodeBatch:
-    """One episode on each of the first len(seeds) envs, in lockstep; frames collects envs[0]'s renders."""
+    """One episode on each of the first len(seeds) envs, in lockstep; frames collects envs[0]'s renders.
+
+    With several envs, each step runs them on one thread each (MuJoCo releases the GIL while it steps).
+    An episode whose simulation diverges (``info["sim_unstable"]``) is cut there: its last observation is
+    repeated to the horizon, it counts as unsuccessful, and its index is appended to ``diverged``.
+    """
     active = list(envs[: len(seeds)])
     if len(active) != len(seeds):
         raise ValueError(f"{len(seeds)} seeds for {len(envs)} envs")
@@ -75,6 +83,7 @@ def run_episodes(
     desired = np.zeros((n, horizon, dims.goal), dtype=np.float32)
     actions = np.zeros((n, horizon, dims.action), dtype=np.float32)
     success = np.zeros((n, horizon), dtype=np.float32)
+    alive = np.ones(n, dtype=bool)
 
     def record(i: int, t: int, observation: dict[str, np.ndarray]) -> None:
         obs[i, t] = np.ravel(observation["observation"])
@@ -82,24 +91,49 @@ def run_episodes(
         if t < horizon:
             desired[i, t] = np.ravel(observation["desired_goal"])
 
+    def step(i: int, t: int) -> None:
+        if not alive[i]:  # a diverged episode: hold its last state
+            obs[i, t + 1], achieved[i, t + 1] = obs[i, t], achieved[i, t]
+            if t + 1 < horizon:
+                desired[i, t + 1] = desired[i, t]
+            return
+        observation, _, terminated, truncated, info = active[i].step(actions[i, t])
+        record(i, t + 1, observation)
+        success[i, t] = float(info["is_success"])
+        if info.get("sim_unstable", False):
+            alive[i] = False
+            success[i, t] = 0.0
+        elif terminated or truncated != (t == horizon - 1):
+            raise RuntimeError(
+                f"episode ended at step {t + 1} of {horizon} (terminated={terminated}, "
+                f"truncated={truncated}); the agent needs fixed-horizon episodes"
+            )
+
     for i, (env, seed) in enumerate(zip(active, seeds, strict=True)):
         observation, _ = env.reset(seed=int(seed))
         record(i, 0, observation)
     if frames is not None:
         frames.append(active[0].render())
-    for t in range(horizon):
-        actions[:, t] = policy(obs[:, t], desired[:, t])
-        for i, env in enumerate(active):
-            observation, _, terminated, truncated, info = env.step(actions[i, t])
-            if terminated or truncated != (t == horizon - 1):
-                raise RuntimeError(
-                    f"episode ended at step {t + 1} of {horizon} (terminated={terminated}, "
-                    f"truncated={truncated}); the agent needs fixed-horizon episodes"
-                )
-            record(i, t + 1, observation)
-            success[i, t] = float(info["is_success"])
-        if frames is not None:
-            frames.append(active[0].render())
+    pool = ThreadPoolExecutor(max_workers=n) if n > 1 else None
+    try:
+        for t in range(horizon):
+            actions[:, t] = policy(obs[:, t], desired[:, t])
+            if pool is None:
+                step(0, t)
+            else:
+                list(pool.map(step, range(n), [t] * n))
+            if frames is not None:
+                frames.append(active[0].render())
+    finally:
+        if pool is not None:
+            pool.shutdown()
+    lost = [i for i in range(n) if not alive[i]]
+    if lost:
+        warnings.warn(
+            f"episodes {lost} (seeds {[seeds[i] for i in lost]}) diverged and were cut", stacklevel=2
+        )
+        if diverged is not None:
+            diverged += lost
     return EpisodeBatch(
         obs=obs, achieved_goal=achieved, desired_goal=desired, action=actions, is_success=success
     )

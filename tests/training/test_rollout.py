@@ -71,3 +71,36 @@ def test_early_termination_is_refused():
         env_horizon(PointReachEnv())
     with pytest.raises(ValueError, match="seeds"):
         run_episodes([env], zero_policy, [0, 1], HORIZON)
+
+
+class DivergesAt(gym.Wrapper):
+    """Reports a diverged simulation (truncated, sim_unstable) at step `at` of every episode."""
+
+    def __init__(self, env, at: int):
+        super().__init__(env)
+        self.at, self.steps = at, 0
+
+    def reset(self, **kwargs):
+        self.steps = 0
+        return self.env.reset(**kwargs)
+
+    def step(self, action):
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        self.steps += 1
+        if self.steps == self.at:
+            return obs, reward, terminated, True, {**info, "sim_unstable": True}
+        return obs, reward, terminated, truncated, {**info, "sim_unstable": False}
+
+
+def test_a_diverged_episode_is_cut_flagged_and_the_others_go_on():
+    env_id = register_toy_env()
+    envs = [gym.make(env_id), DivergesAt(gym.make(env_id), at=3), gym.make(env_id)]
+    diverged: list[int] = []
+    with pytest.warns(UserWarning, match=r"episodes \[1\].*diverged"):
+        batch = run_episodes(envs, towards_goal, [11, 12, 13], HORIZON, diverged=diverged)
+    assert diverged == [1]
+    np.testing.assert_array_equal(batch.obs[1, 3:], np.repeat(batch.obs[1, 3:4], HORIZON - 2, axis=0))
+    assert batch.is_success[1].sum() == 0
+    alone = run_episodes([gym.make(env_id)], towards_goal, [13], HORIZON)
+    np.testing.assert_array_equal(batch.obs[2], alone.obs[0])  # threads did not mix the worlds up
+    assert np.all(batch.is_success[[0, 2], -1] == 1.0)

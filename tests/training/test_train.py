@@ -146,3 +146,19 @@ def test_missing_tensorboard_warns_and_still_writes_progress(tmp_path, monkeypat
         train(ENV_ID, tiny_config(n_cycles=1), tmp_path, progress_bar=False)
     assert len(read_progress(tmp_path / "progress.csv")) == 1
     assert not (tmp_path / "tensorboard").exists()
+
+
+def test_diverged_training_episodes_are_not_stored():
+    import gymnasium as gym
+
+    from dynacloth.training.train import build_trainer
+    from tests.training.test_rollout import DivergesAt
+
+    envs = [gym.make(ENV_ID), DivergesAt(gym.make(ENV_ID), at=2)]
+    trainer = build_trainer(tiny_config(n_cycles=2), envs, demos=None)
+    with pytest.warns(UserWarning, match="diverged"):
+        episodes = trainer.collect(0)
+    assert episodes.n_episodes == 2 and trainer.buffer.n_episodes == 1
+    with pytest.warns(UserWarning, match="diverged"):
+        metrics = trainer.run_epoch(0)  # training goes on; the lost episodes count as failures
+    assert metrics["train/success_rate"] <= 0.5
