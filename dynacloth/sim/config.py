@@ -129,6 +129,8 @@ class PhysicsConfig:
     """Physics steps per control step; control period = timestep * substeps."""
     solver_iterations: int = 50
     """Maximum iterations of MuJoCo's CG constraint solver per physics step."""
+    solver_tolerance: float = 1e-8
+    """The CG solver stops early once its relative improvement falls below this (MuJoCo's default)."""
     gravity: float = 9.81
     """Gravitational acceleration (m/s^2), pointing down -z."""
     max_node_speed: float = 20.0
@@ -140,7 +142,7 @@ class PhysicsConfig:
     up to ~150 % at the default settings, so only far larger strains mean divergence."""
 
     def __post_init__(self) -> None:
-        _require_positive(self, "timestep", "max_node_speed", "max_edge_strain")
+        _require_positive(self, "timestep", "max_node_speed", "max_edge_strain", "solver_tolerance")
         _require(
             isinstance(self.substeps, int) and self.substeps >= 1,
             "PhysicsConfig",

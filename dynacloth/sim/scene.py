@@ -115,7 +115,8 @@ def _world_xml(config: WorldConfig, layout: SceneLayout) -> str:
     return f"""
 <mujoco model="dynacloth">
   <option timestep="{physics.timestep}" integrator="discrete" solver="CG" cone="elliptic"
-          iterations="{physics.solver_iterations}" gravity="0 0 {-physics.gravity}"/>
+          iterations="{physics.solver_iterations}" tolerance="{physics.solver_tolerance}"
+          gravity="0 0 {-physics.gravity}"/>
   <visual>
     <global offwidth="640" offheight="480"/>
     <quality shadowsize="2048"/>
