@@ -1,0 +1,35 @@
+"""The command-line pipeline on real cloth with tiny budgets: record demos, train, resume, plot, evaluate."""
+
+from __future__ import annotations
+
+import json
+
+from dynacloth.cli import main
+from dynacloth.training.logger import read_progress
+
+TINY = [
+    "--set",
+    "hidden_layers=1",
+    "hidden_units=16",
+    "batch_size=32",
+    "demo_batch_size=8",
+    "n_cycles=1",
+    "n_batches=2",
+    "n_test_rollouts=1",
+]
+
+
+def test_record_train_resume_plot_evaluate(tmp_path, capsys) -> None:
+    demos, run = tmp_path / "demos.npz", tmp_path / "run"
+    assert main(["demos", "record", "--task", "diagonal-fold", "--episodes", "2", "--out", str(demos)]) == 0
+    train = ["train", "--task", "diagonal-fold", "--demos", str(demos), "--out", str(run), "--no-progress"]
+    assert main([*train, "--epochs", "1", *TINY]) == 0
+    assert main([*train, "--epochs", "2", "--resume", *TINY]) == 0
+    rows = read_progress(run / "progress.csv")
+    assert [row["epoch"] for row in rows] == [0, 1]
+    assert rows[-1]["total/env_steps"] == 2 * 200
+    assert json.loads((run / "params.json").read_text())["config"]["hidden_units"] == 16
+    assert main(["plot", str(run), "--out", str(tmp_path / "fig")]) == 0
+    assert (tmp_path / "fig" / "learning_curves.png").is_file()
+    assert main(["evaluate", str(run), "--episodes", "1"]) == 0
+    assert "success" in capsys.readouterr().out
