@@ -1,0 +1,150 @@
+"""Sweep files are validated and expanded into one run per grid point and seed (nothing is trained)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from dynacloth.experiments.sweep import expand_sweep
+from dynacloth.experiments.sweep_config import load_sweep
+from tests.experiments.sweep_files import write_sweep
+from tests.toy_goal_env import ENV_ID
+
+EXPERIMENTS = Path(__file__).resolve().parents[2] / "experiments"
+
+
+def test_the_grid_is_every_combination_with_one_folder_level_per_axis(tmp_path):
+    path = write_sweep(
+        tmp_path,
+        tasks=[ENV_ID, "diagonal-fold"],
+        methods=["ddpg-her", "ddpg-demo-her"],
+        seeds=[0, 1, 2],
+        observed_points=[4, 8],
+        tables={"grid.set": {"hidden_units": [16, 32], "actor_lr": [0.001, 1e-05]}},
+    )
+    specs = expand_sweep(load_sweep(path), tmp_path / "out")
+    assert len(specs) == 2 * 2 * 2 * 2 * 2 * 3
+    names = [spec.name for spec in specs]
+    assert len(set(names)) == len(names)
+    assert names[0] == "dynacloth-test-PointReach-v0/ddpg-her/p4/hidden_units-16/actor_lr-0.001/s0"
+    assert names[-1] == "diagonal-fold/ddpg-demo-her/p8/hidden_units-32/actor_lr-1e-05/s2"
+    last = specs[-1]
+    assert last.run_dir == (tmp_path / "out" / "toy" / last.name).resolve()
+    assert (last.env_id, last.env_kwargs) == ("dynacloth/DiagonalFold-v0", {"observed_points": 8})
+    assert last.point == {
+        "task": "diagonal-fold",
+        "method": "ddpg-demo-her",
+        "observed_points": 8,
+        "hidden_units": 32,
+        "actor_lr": 1e-05,
+        "seed": 2,
+    }
+
+
+def test_set_and_grid_values_reach_each_runs_ddpg_config(tmp_path):
+    path = write_sweep(
+        tmp_path,
+        seeds=[3],
+        epochs=7,
+        tables={
+            "set": {"batch_size": 64, "lambda2": "none", "q_filter": False, "polyak": 1},
+            "grid.set": {"hidden_layers": [1, 3]},
+        },
+    )
+    configs = [spec.config for spec in expand_sweep(load_sweep(path), tmp_path)]
+    assert [c.hidden_layers for c in configs] == [1, 3]
+    for config in configs:
+        assert (config.method, config.seed, config.n_epochs) == ("ddpg-her", 3, 7)
+        assert (config.batch_size, config.lambda2, config.q_filter) == (64, None, False)
+        assert config.polyak == 1.0 and isinstance(config.polyak, float)
+
+
+def test_command_line_epochs_and_budget_replace_the_files(tmp_path):
+    path = write_sweep(tmp_path, max_hours_per_run=2.0)
+    [spec] = expand_sweep(load_sweep(path), tmp_path, epochs=9)
+    assert (spec.config.n_epochs, spec.max_seconds) == (9, 7200.0)
+    [spec] = expand_sweep(load_sweep(path), tmp_path, max_hours_per_run=0.5)
+    assert (spec.config.n_epochs, spec.max_seconds) == (2, 1800.0)
+
+
+def test_without_observed_points_the_env_gets_no_such_kwarg(tmp_path):
+    [spec] = expand_sweep(load_sweep(write_sweep(tmp_path)), tmp_path)
+    assert spec.env_kwargs == {} and "/p" not in spec.name
+
+
+def test_scheduler_needs_come_from_the_config(tmp_path):
+    path = write_sweep(tmp_path, tables={"set": {"n_rollout_envs": 3, "device": "cuda"}})
+    [spec] = expand_sweep(load_sweep(path), tmp_path)
+    assert (spec.num_cpus, spec.num_gpus) == (3, 1)
+
+
+@pytest.mark.parametrize(
+    ("keys", "tables", "message"),
+    [
+        ({"task": ["x"]}, {}, r"unknown keys \['task'\]"),
+        ({}, {"grid.sett": {"seed": [1]}}, r"unknown keys \['grid.sett'\]"),
+        ({}, {"set": {"hiden_units": 3}}, r"set.hiden_units: DDPGConfig has no field 'hiden_units'"),
+        ({}, {"grid.set": {"batch_sise": [1, 2]}}, r"grid.set.batch_sise: DDPGConfig has no field"),
+        ({}, {"set": {"hidden_units": "many"}}, r"set.hidden_units: DDPGConfig.hidden_units must be int"),
+        ({}, {"set": {"gamma": 1.5}}, r"DDPGConfig.gamma must be in \(0, 1\)"),
+        ({}, {"set": {"method": "ddpg"}}, r"method has its own sweep key: use methods"),
+        ({}, {"grid.set": {"seed": [0, 1]}}, r"seed has its own sweep key: use seeds"),
+        ({}, {"set": {"batch_size": [1, 2]}}, r"set.batch_size: must be a single value"),
+        ({}, {"grid.set": {"batch_size": 64}}, r"grid.set.batch_size: must be a list"),
+        ({}, {"grid.set": {"batch_size": [64, 64]}}, r"distinct values"),
+        ({"methods": ["ppo"]}, {}, r"methods: \['ppo'\] are not among"),
+        ({"seeds": [0, 0]}, {}, r"seeds: values must be distinct"),
+        ({"seeds": []}, {}, r"seeds: must be a non-empty list"),
+        ({"seeds": [-1]}, {}, r"seeds: must be non-negative integers"),
+        ({"tasks": "diagonal-fold"}, {}, r"tasks: must be a list of str"),
+        ({"epochs": 2.5}, {}, r"epochs: must be int"),
+        ({"max_hours_per_run": 0}, {}, r"max_hours_per_run: must be a positive number"),
+        ({"name": "a/b"}, {}, r"name: must be letters, digits"),
+        ({}, {"env_kwargs": {"observed_points": 4}}, r"observed_points has its own key"),
+        ({}, {"demos": {"sideways-fold": "d.npz"}}, r"demos: \['sideways-fold'\] are not among tasks"),
+    ],
+)
+def test_bad_sweep_files_are_refused_naming_the_file_and_the_key(tmp_path, keys, tables, message):
+    path = write_sweep(tmp_path, tables=tables, **keys)
+    with pytest.raises(ValueError, match=message) as error:
+        expand_sweep(load_sweep(path), tmp_path)
+    assert str(path) in str(error.value)
+
+
+def test_unknown_task_names_are_refused_before_anything_runs(tmp_path):
+    with pytest.raises(ValueError, match="unknown task 'diagonal-flod'"):
+        expand_sweep(load_sweep(write_sweep(tmp_path, tasks=["diagonal-flod"])), tmp_path)
+
+
+def test_invalid_toml_and_missing_files_are_reported(tmp_path):
+    (tmp_path / "bad.toml").write_text("tasks = [\n")
+    with pytest.raises(ValueError, match="not valid TOML"):
+        load_sweep(tmp_path / "bad.toml")
+    with pytest.raises(FileNotFoundError, match="nothere.toml"):
+        load_sweep(tmp_path / "nothere.toml")
+
+
+def test_demo_paths_are_relative_to_the_sweep_file(tmp_path):
+    path = write_sweep(
+        tmp_path, methods=["ddpg-her", "ddpg-demo-her"], tables={"demos": {ENV_ID: "d/demos.npz"}}
+    )
+    her, demo_her = expand_sweep(load_sweep(path), tmp_path)
+    assert her.demos is None and demo_her.demos == tmp_path / "d" / "demos.npz"
+
+
+@pytest.mark.parametrize(
+    ("file", "runs", "methods", "points"),
+    [
+        ("ablation.toml", 27, {"ddpg-her", "ddpg-demo", "ddpg-demo-her"}, {8}),
+        ("observation.toml", 27, {"ddpg-demo-her"}, {4, 8, 12}),
+        ("smoke.toml", 2, {"ddpg-her", "ddpg-demo-her"}, {8}),
+    ],
+)
+def test_the_shipped_studies_expand_as_described(tmp_path, file, runs, methods, points):
+    sweep = load_sweep(EXPERIMENTS / file)
+    specs = expand_sweep(sweep, tmp_path)
+    assert len(specs) == runs
+    assert {spec.config.method for spec in specs} == methods
+    assert {spec.env_kwargs["observed_points"] for spec in specs} == points
+    assert {spec.config.n_epochs for spec in specs} == ({1} if file == "smoke.toml" else {50})
