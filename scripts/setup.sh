@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
-# Creates .venv (if missing) and installs dynacloth with everything the main job and the tests need.
-# Idempotent: a second run only checks that the packages are there.
+# Creates .venv (if missing) and installs dynacloth with the extras in DYNACLOTH_EXTRAS (default: what the
+# main job needs, "train,test"). Idempotent: a second run only checks that the packages are there.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -21,10 +21,11 @@ if [ ! -x "$VENV/bin/python" ]; then
     "$PYTHON" -m venv "$VENV"
 fi
 PIP=("$VENV/bin/python" -m pip --disable-pip-version-check -q)
-stamp="$VENV/.dynacloth-installed"
+EXTRAS=${DYNACLOTH_EXTRAS:-train,test}
+stamp="$VENV/.dynacloth-installed-${EXTRAS//,/-}"
 if [ ! -f "$stamp" ] || [ pyproject.toml -nt "$stamp" ]; then
     # A CPU build of PyTorch first: an unpinned torch would pull a multi-GB CUDA build.
     "${PIP[@]}" install "torch==${DYNACLOTH_TORCH_VERSION:-2.13.0}"
-    "${PIP[@]}" install -e ".[train,test]"
+    "${PIP[@]}" install -e ".[$EXTRAS]"
     touch "$stamp"
 fi

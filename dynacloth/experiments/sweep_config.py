@@ -18,8 +18,8 @@ from dynacloth.agents.config import METHODS, DDPGConfig, parse_overrides
 
 try:
     import tomllib
-except ModuleNotFoundError:  # Python 3.10: tomllib is in the standard library from 3.11 on
-    tomllib = None  # type: ignore[assignment]
+except ModuleNotFoundError:  # Python 3.10: the same parser, installed as the tomli dependency
+    import tomli as tomllib  # type: ignore[no-redef]
 
 SWEEP_KEYS: tuple[str, ...] = (
     "name",
@@ -137,8 +137,6 @@ class SweepConfig:
 def load_sweep(path: str | os.PathLike[str]) -> SweepConfig:
     """Read and validate a sweep file; ValueError naming the file and the offending key otherwise."""
     path = Path(path)
-    if tomllib is None:
-        raise ValueError(f"{path}: reading sweep files needs Python >= 3.11 (tomllib)")
     if not path.is_file():
         raise FileNotFoundError(f"sweep file {path} not found")
     try:
