@@ -78,3 +78,26 @@ def run_plot_command(args: argparse.Namespace) -> int:
     print(table, end="")
     print(f"wrote {figure} and {args.out / (args.name + '.md')}")
     return 0
+
+
+def add_report_parser(subparsers: Any) -> argparse.ArgumentParser:
+    parser = subparsers.add_parser(
+        "report",
+        help="a Markdown report: Table 1, learning curves, the paper's claims checked against our runs",
+        description="Write report.md and its figures to --out from a table1 folder and sweep run folders.",
+    )
+    parser.add_argument("--table1", type=Path, default=Path("results/table1"))
+    parser.add_argument("--ablation", nargs="*", type=Path, default=[], help="ablation run folders")
+    parser.add_argument("--observation", nargs="*", type=Path, default=[], help="observation-study runs")
+    parser.add_argument("--out", type=Path, default=Path("results/report"))
+    parser.set_defaults(func=run_report_command)
+    return parser
+
+
+def run_report_command(args: argparse.Namespace) -> int:
+    from dynacloth.experiments.report import write_report
+
+    path = write_report(args.out, args.table1, args.ablation, args.observation)
+    print(path.read_text(), end="")
+    print(f"wrote {path}")
+    return 0

@@ -1,0 +1,245 @@
+"""A Markdown report of the paper's experiments from what our runs wrote: Table 1, the learning curves,
+and each of the paper's claims checked against the runs that can test it.
+
+A claim is "supported" or "not supported" only when the runs it needs exist; otherwise it is reported as
+"not tested" with what is missing. Scores are final test success rates (the mean of the last 3 epochs of
+each run), summarised per task by the median over seeds.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from dynacloth.experiments.curves import RunCurve, find_runs, group_curves, read_run
+
+LAST_EPOCHS = 3
+SOLVED = 0.8
+"""A task counts as solved by a method when its median final success is at least this."""
+UNSOLVED = 0.1
+"""... and as not solved when at most this."""
+TASK_NAMES = {
+    "dynacloth/DiagonalFold-v0": "DiagonalFold",
+    "dynacloth/SidewaysFold-v0": "SidewaysFold",
+    "dynacloth/PlaceOnTable-v0": "PlaceOnTable",
+}
+STATIC, DYNAMIC = ("dynacloth/DiagonalFold-v0",), ("dynacloth/SidewaysFold-v0", "dynacloth/PlaceOnTable-v0")
+
+
+@dataclass(frozen=True)
+class Verdict:
+    claim: str
+    status: str
+    """``supported``, ``not supported`` or ``not tested``."""
+    evidence: str
+
+
+Scores = dict[tuple[str, str], list[float]]
+"""(env id, method or "N points") -> final success of each seed."""
+
+
+def final_scores(runs: list[RunCurve], group_by: str) -> Scores:
+    scores: Scores = {}
+    for group in group_curves(runs, group_by=group_by):
+        finals = [float(np.mean(run.success[-LAST_EPOCHS:])) for run in group.runs]
+        scores[(group.env_id, group.label)] = finals
+    return scores
+
+
+def _median(scores: Scores, task: str, label: str) -> float | None:
+    values = scores.get((task, label))
+    return None if not values else float(np.median(values))
+
+
+def _describe(scores: Scores, cells: list[tuple[str, str]]) -> str:
+    parts = []
+    for task, label in cells:
+        value = _median(scores, task, label)
+        name = TASK_NAMES.get(task, task)
+        parts.append(f"{name} {label}: " + ("no runs" if value is None else f"{value:.2f}"))
+    return "; ".join(parts)
+
+
+def _check(claim: str, cells: list[tuple[str, str]], scores: Scores, test: Callable[[list[float]], bool]):
+    values = [_median(scores, task, label) for task, label in cells]
+    if any(value is None for value in values):
+        return Verdict(claim, "not tested", "missing runs: " + _describe(scores, cells))
+    status = "supported" if test([v for v in values if v is not None]) else "not supported"
+    return Verdict(claim, status, "median final success: " + _describe(scores, cells))
+
+
+def method_claims(scores: Scores) -> list[Verdict]:
+    every = list(STATIC + DYNAMIC)
+    return [
+        _check(
+            "DDPG alone solves no task",
+            [(t, "ddpg") for t in every],
+            scores,
+            lambda v: max(v) <= UNSOLVED,
+        ),
+        _check(
+            "Without HER (DDPG + demonstrations) no task is solved",
+            [(t, "ddpg-demo") for t in every],
+            scores,
+            lambda v: max(v) <= UNSOLVED,
+        ),
+        _check(
+            "DDPG + HER solves the static task",
+            [(t, "ddpg-her") for t in STATIC],
+            scores,
+            lambda v: min(v) >= SOLVED,
+        ),
+        _check(
+            "DDPG + HER does not solve the dynamic tasks",
+            [(t, "ddpg-her") for t in DYNAMIC],
+            scores,
+            lambda v: max(v) < SOLVED,
+        ),
+        _check(
+            "DDPG + HER + demonstrations solves all three tasks",
+            [(t, "ddpg-demo-her") for t in every],
+            scores,
+            lambda v: min(v) >= SOLVED,
+        ),
+    ]
+
+
+def observation_claims(scores: Scores) -> list[Verdict]:
+    tasks = sorted({task for task, _ in scores})
+    verdicts = []
+    for fewer in ("4 points", "12 points"):
+        cells = [(t, label) for t in tasks for label in ("8 points", fewer)]
+        verdicts.append(
+            _check(
+                f"8 observed points do at least as well as {fewer[:-7]} on every task",
+                cells if cells else [("any task", "8 points")],
+                scores,
+                lambda v: all(v[i] >= v[i + 1] - 1e-9 for i in range(0, len(v), 2)),
+            )
+        )
+    return verdicts
+
+
+def table1_claims(summary: dict[str, dict[str, dict[str, float]]]) -> list[Verdict]:
+    def rate(mode: str, task: str) -> float | None:
+        return summary.get(mode, {}).get(task, {}).get("mean")
+
+    verdicts = []
+    for task, floor in (("diagonal-fold", 0.95), ("sideways-fold", 0.95), ("place-on-table", 0.5)):
+        value = rate("none", task)
+        status = "not tested" if value is None else ("supported" if value >= floor else "not supported")
+        verdicts.append(
+            Verdict(
+                f"Without randomisation the {task} demonstrator succeeds >= {floor:.0%}",
+                status,
+                "no Table 1 cell" if value is None else f"measured {value:.2f}",
+            )
+        )
+    modes = ("speed", "trajectory", "speed+trajectory")
+    base = rate("none", "diagonal-fold")
+    drops = [
+        None if base is None or rate(m, "diagonal-fold") is None else base - rate(m, "diagonal-fold")
+        for m in modes
+    ]
+    if base is None or any(d is None for d in drops):
+        verdicts.append(
+            Verdict("Randomisation leaves the static task nearly untouched", "not tested", "cells missing")
+        )
+    else:
+        verdicts.append(
+            Verdict(
+                "Randomisation leaves the static task nearly untouched (drop <= 5 points)",
+                "supported" if max(drops) <= 0.05 else "not supported",
+                "drops: " + ", ".join(f"{m} {d:+.2f}" for m, d in zip(modes, drops, strict=True)),
+            )
+        )
+    for task in ("sideways-fold", "place-on-table"):
+        base = rate("none", task)
+        others = [rate(m, task) for m in modes]
+        if base is None or any(o is None for o in others):
+            verdicts.append(Verdict(f"Randomisation hurts {task} sharply", "not tested", "cells missing"))
+            continue
+        drops = [base - o for o in others]
+        verdicts.append(
+            Verdict(
+                f"Speed and trajectory randomisation hurt {task} sharply (drop >= 20 points each)",
+                "supported" if min(drops) >= 0.2 else "not supported",
+                "drops: " + ", ".join(f"{m} {d:+.2f}" for m, d in zip(modes, drops, strict=True)),
+            )
+        )
+    return verdicts
+
+
+def _verdict_table(verdicts: list[Verdict]) -> str:
+    lines = ["| claim (paper) | our runs | evidence |", "|---|---|---|"]
+    lines += [f"| {v.claim} | **{v.status}** | {v.evidence} |" for v in verdicts]
+    return "\n".join(lines) + "\n"
+
+
+def _compute_table(runs: list[RunCurve]) -> str:
+    lines = ["| run | epochs | env steps | wall time |", "|---|---|---|---|"]
+    for run in runs:
+        steps = run.env_steps[-1] if len(run.env_steps) else float("nan")
+        lines.append(
+            f"| `{run.run_dir}` | {len(run.epochs)} | {steps:,.0f} | {run.wall_seconds / 3600:.2f} h |"
+        )
+    total = sum(run.wall_seconds for run in runs) / 3600
+    return "\n".join(lines) + f"\n\nTotal: {total:.1f} h of wall time over {len(runs)} runs.\n"
+
+
+def write_report(
+    out_dir: str | os.PathLike[str],
+    table1_dir: str | os.PathLike[str] | None = None,
+    ablation: list[str | Path] | None = None,
+    observation: list[str | Path] | None = None,
+) -> Path:
+    """Write ``report.md`` (and its figures) to out_dir; returns the report's path."""
+    from dynacloth.experiments.plot import plot_groups  # lazy: matplotlib
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    sections = ["# dynacloth: the paper's experiments, reproduced\n"]
+    verdicts: list[Verdict] = []
+    if table1_dir is not None and (Path(table1_dir) / "table1.json").is_file():
+        record = json.loads((Path(table1_dir) / "table1.json").read_text())
+        sections.append(
+            "## Table 1: scripted demonstrators\n\n" + (Path(table1_dir) / "table1.md").read_text()
+        )
+        verdicts += table1_claims(record["summary"])
+    else:
+        sections.append(
+            "## Table 1: scripted demonstrators\n\nNo Table 1 results (run `dynacloth table1`).\n"
+        )
+        verdicts += table1_claims({})
+    all_runs: list[RunCurve] = []
+    for title, paths, group_by, name in (
+        ("Ablation", ablation, "method", "ablation"),
+        ("Observation study", observation, "observed_points", "observation"),
+    ):
+        if not paths:
+            sections.append(f"## {title}\n\nNo runs given.\n")
+            scores: Scores = {}
+        else:
+            runs = [read_run(path) for path in find_runs(list(paths))]
+            all_runs += runs
+            figure = plot_groups(group_curves(runs, group_by=group_by), out / f"{name}.png", title=title)
+            sections.append(f"## {title}\n\n![{title}]({figure.name})\n")
+            scores = final_scores(runs, group_by)
+        verdicts += method_claims(scores) if group_by == "method" else observation_claims(scores)
+    sections.append("## The paper's claims against our runs\n\n" + _verdict_table(verdicts))
+    sections.append(
+        f"A task is solved when its median final success (mean of the last {LAST_EPOCHS} epochs of each "
+        f"seed) is >= {SOLVED}, and not solved when <= {UNSOLVED}.\n"
+    )
+    if all_runs:
+        sections.append("## Compute\n\n" + _compute_table(all_runs))
+    path = out / "report.md"
+    temporary = path.with_name(path.name + ".tmp")
+    temporary.write_text("\n".join(sections))
+    os.replace(temporary, path)
+    return path

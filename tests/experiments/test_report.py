@@ -1,0 +1,52 @@
+"""The report checks each claim only against runs that can test it, and says which way they point."""
+
+from __future__ import annotations
+
+import json
+
+from dynacloth.cli import main
+from dynacloth.experiments.report import table1_claims
+from tests.experiments.test_plot import fake_run
+
+DIAG, SIDE, PLACE = "dynacloth/DiagonalFold-v0", "dynacloth/SidewaysFold-v0", "dynacloth/PlaceOnTable-v0"
+
+
+def test_report_marks_claims_supported_refuted_or_untested(tmp_path, capsys) -> None:
+    runs = tmp_path / "ablation"
+    for seed in range(3):
+        for env_id, her, demo_her in ((DIAG, 0.9, 1.0), (SIDE, 0.0, 0.9), (PLACE, 0.1, 0.3)):
+            fake_run(runs / env_id[10:] / "her" / f"s{seed}", env_id, "ddpg-her", seed, [0.0, her, her, her])
+            fake_run(runs / env_id[10:] / "dh" / f"s{seed}", env_id, "ddpg-demo-her", seed, [0, 0, demo_her])
+    table1 = tmp_path / "table1"
+    table1.mkdir()
+    summary = {
+        mode: {
+            "diagonal-fold": {"mean": 1.0},
+            "sideways-fold": {"mean": 0.98 if mode == "none" else 0.3},
+            "place-on-table": {"mean": 0.6 if mode == "none" else 0.5},
+        }
+        for mode in ("none", "speed", "trajectory", "speed+trajectory")
+    }
+    (table1 / "table1.json").write_text(json.dumps({"summary": summary}))
+    (table1 / "table1.md").write_text("| table |\n")
+    out = tmp_path / "report"
+    assert main(["report", "--table1", str(table1), "--ablation", str(runs), "--out", str(out)]) == 0
+    report = (out / "report.md").read_text()
+    assert (out / "ablation.png").is_file() and "![Ablation](ablation.png)" in report
+
+    def status(claim: str) -> str:
+        line = next(line for line in report.splitlines() if line.startswith(f"| {claim}"))
+        return line.split("|")[2].strip()
+
+    assert status("DDPG + HER solves the static task") == "**supported**"
+    assert status("DDPG + HER does not solve the dynamic tasks") == "**supported**"
+    assert status("DDPG + HER + demonstrations solves all three tasks") == "**not supported**"  # placing 0.3
+    assert status("DDPG alone solves no task") == "**not tested**"  # no ddpg runs were given
+    assert status("Speed and trajectory randomisation hurt sideways-fold") == "**supported**"
+    assert status("Speed and trajectory randomisation hurt place-on-table") == "**not supported**"
+    assert status("8 observed points do at least as well as 4") == "**not tested**"
+    assert "Total:" in report and "18 runs" in report
+
+
+def test_table1_claims_without_results_are_untested() -> None:
+    assert {v.status for v in table1_claims({})} == {"not tested"}
