@@ -45,10 +45,11 @@ def add_train_parser(subparsers: Any) -> argparse.ArgumentParser:
     parser.add_argument(
         "--set",
         dest="overrides",
+        action="extend",
         nargs="+",
         default=[],
         metavar="FIELD=VALUE",
-        help="override any DDPGConfig field, e.g. --set batch_size=256 hidden_layers=3",
+        help="override any DDPGConfig field, e.g. --set batch_size=256 hidden_layers=3 (repeatable)",
     )
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     parser.set_defaults(func=run_train)

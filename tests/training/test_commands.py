@@ -143,9 +143,9 @@ def test_recorded_default_demos_are_used_when_the_demonstrators_provide_them(
 
 
 def test_set_overrides_reach_the_config_and_bad_ones_are_refused(tmp_path, capsys):
-    args = parse(["train", "--task", "t", "--out", "r", "--seed", "3", "--set", "batch_size=256", "seed=4"])
-    config = commands.config_from_args(args)
-    assert (config.batch_size, config.seed) == (256, 4)  # --set wins over the named option
+    argv = ["train", "--task", "t", "--out", "r", "--seed", "3", "--set", "batch_size=256", "seed=4"]
+    config = commands.config_from_args(parse([*argv, "--set", "polyak=0.9"]))
+    assert (config.batch_size, config.seed, config.polyak) == (256, 4, 0.9)  # --set wins; --sets add up
     assert run(["train", "--task", ENV_ID, "--out", str(tmp_path / "r"), "--set", "gamma=2"]) == 2
     assert "DDPGConfig.gamma must be in (0, 1)" in capsys.readouterr().err
     assert not (tmp_path / "r" / "checkpoint.pt").exists()
