@@ -59,7 +59,7 @@ def register_all() -> None:
             gym.register(
                 id=task.env_id,
                 entry_point=task.entry_point,
-                vector_entry_point=vector_entry_point(task.env_id),
+                vector_entry_point=vector_entry_point(task.name),
                 max_episode_steps=task.horizon,
             )
 

@@ -140,9 +140,22 @@ def _make_world(
     return env
 
 
-def vector_entry_point(env_id: str) -> Callable[..., ClothVectorEnv]:
-    """What ``gym.register(vector_entry_point=...)`` needs: num_envs and env kwargs -> ClothVectorEnv."""
-    return partial(ClothVectorEnv, env_id)
+def diagonal_fold_vector_env(num_envs: int, **kwargs: Any) -> ClothVectorEnv:
+    return ClothVectorEnv("dynacloth/DiagonalFold-v0", num_envs, **kwargs)
+
+
+def sideways_fold_vector_env(num_envs: int, **kwargs: Any) -> ClothVectorEnv:
+    return ClothVectorEnv("dynacloth/SidewaysFold-v0", num_envs, **kwargs)
+
+
+def place_on_table_vector_env(num_envs: int, **kwargs: Any) -> ClothVectorEnv:
+    return ClothVectorEnv("dynacloth/PlaceOnTable-v0", num_envs, **kwargs)
+
+
+def vector_entry_point(task_name: str) -> str:
+    """The ``module:function`` string registered as a task's vector entry point (a string, not a
+    callable, so that the env spec stays serialisable, e.g. for Minari datasets)."""
+    return f"{__name__}:{task_name.replace('-', '_')}_vector_env"
 
 
 def make_cloth_vector_env(env_id: str, num_envs: int, seeds: Sequence[int] | None = None, **kwargs: Any):

@@ -108,3 +108,12 @@ def test_wrong_action_batch_is_refused() -> None:
     vec.reset(seed=0)
     with pytest.raises(ValueError, match=r"expected shape \(2, 4\)"):
         vec.step(np.zeros(4))
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_specs_stay_serialisable(env_id: str) -> None:
+    spec = gym.spec(env_id)
+    assert isinstance(spec.vector_entry_point, str)
+    assert (
+        gym.envs.registration.EnvSpec.from_json(spec.to_json()).vector_entry_point == spec.vector_entry_point
+    )
