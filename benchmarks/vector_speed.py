@@ -90,8 +90,8 @@ def main() -> None:
         base, big = peak_rss_mb(task.env_id, 1), peak_rss_mb(task.env_id, largest)
         row["rss_per_world_mb"] = (big - base) / max(1, largest - 1)
         print(
-            f"peak RSS: {base:.0f} MB with 1 world, {big:.0f} MB with {largest}: "
-            f"{row['rss_per_world_mb']:.1f} MB per extra world"
+            f"peak RSS: {base:.1f} MB with 1 world, {big:.1f} MB with {largest}: "
+            f"{1024 * row['rss_per_world_mb']:.0f} KB per extra world"
         )
         results[task.name] = row
     if args.json:
