@@ -99,3 +99,24 @@ def test_bad_randomisation_is_refused(kwargs, message) -> None:
 def test_unknown_task_is_refused() -> None:
     with pytest.raises(ValueError, match="no scripted demonstrator"):
         scripted_demonstrator("fold-a-shirt")
+
+
+@pytest.mark.parametrize(
+    ("env_id", "task", "seed"),
+    [
+        ("dynacloth/DiagonalFold-v0", "diagonal-fold", 0),
+        ("dynacloth/DiagonalFold-v0", "diagonal-fold", 1),
+        ("dynacloth/PlaceOnTable-v0", "place-on-table", 0),
+    ],
+)
+def test_demonstrators_succeed_without_randomisation(env_id: str, task: str, seed: int) -> None:
+    # Sideways Folding's demonstrator succeeds in about a quarter of the episodes (the fling is chaotic);
+    # tests/envs/test_dynamic.py checks that some of seeds 0-9 are solved.
+    env = gym.make(env_id).unwrapped
+    env.reset(seed=seed)
+    motion = scripted_demonstrator(task, "none")(np.random.default_rng(seed))
+    motion.reset(env)
+    info: dict = {}
+    for _ in range(env.horizon):
+        _, _, _, _, info = env.step(motion())
+    assert info["is_success"] and not info["sim_unstable"]
