@@ -41,13 +41,16 @@ def steps_per_second(envs, world_steps: int, seed: int) -> float:
 
 def peak_rss_mb(env_id: str, n: int) -> float:
     """Peak resident memory (MB) of a fresh process that builds n worlds and steps them 5 times."""
+    # VmHWM, not getrusage's ru_maxrss: the latter survives fork + exec, so a child of a large benchmark
+    # process would report at least the parent's peak.
     code = (
-        "import resource, numpy as np, dynacloth\n"
+        "import numpy as np, dynacloth\n"
         "from dynacloth.envs.vector import ClothVectorEnv\n"
         f"v = ClothVectorEnv({env_id!r}, {n}, num_threads=1)\n"
         "v.reset(seed=0)\n"
         "for _ in range(5): v.step(np.zeros(v.action_space.shape, dtype=np.float32))\n"
-        "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024)\n"
+        "hwm = [l for l in open('/proc/self/status') if l.startswith('VmHWM')][0]\n"
+        "print(int(hwm.split()[1]) / 1024)\n"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     return float(out.stdout.strip().splitlines()[-1])
