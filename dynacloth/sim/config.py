@@ -128,9 +128,13 @@ class PhysicsConfig:
     substeps: int = 5
     """Physics steps per control step; control period = timestep * substeps."""
     solver_iterations: int = 50
-    """Maximum iterations of MuJoCo's CG constraint solver per physics step."""
+    """Maximum iterations of MuJoCo's CG constraint solver per physics step. The solver is two thirds of
+    a step; the demonstrators' episodes use 21-38 iterations on average and hit this cap at times."""
     solver_tolerance: float = 1e-8
-    """The CG solver stops early once its relative improvement falls below this (MuJoCo's default)."""
+    """The CG solver stops early once its relative improvement falls below this (MuJoCo's default).
+    1e-6 with 30 iterations made a control step 1.25x cheaper with the demonstrators' success unchanged
+    within a 6-seed sample (benchmarks/physics_settings.py); it stays off until Table 1 is compared
+    under both settings."""
     gravity: float = 9.81
     """Gravitational acceleration (m/s^2), pointing down -z."""
     max_node_speed: float = 20.0
