@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from dynacloth.experiments.curves import RunCurve, find_runs, group_curves, read_run
+from dynacloth.experiments.files import write_text_atomically
 
 LAST_EPOCHS = 3
 SOLVED = 0.8
@@ -238,8 +239,4 @@ def write_report(
     )
     if all_runs:
         sections.append("## Compute\n\n" + _compute_table(all_runs))
-    path = out / "report.md"
-    temporary = path.with_name(path.name + ".tmp")
-    temporary.write_text("\n".join(sections))
-    os.replace(temporary, path)
-    return path
+    return write_text_atomically(out / "report.md", "\n".join(sections))

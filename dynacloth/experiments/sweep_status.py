@@ -8,11 +8,12 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import os
 import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
+
+from dynacloth.experiments.files import write_text_atomically
 
 STATUS_FILE = "sweep_status.json"
 RUNNING = "running"
@@ -66,10 +67,7 @@ def write_status(run_dir: Path, status: RunStatus) -> RunStatus:
         raise ValueError(f"status: must be one of {list(STATUSES)}, got {status.status!r}")
     stamped = dataclasses.replace(status, updated=time.time())
     run_dir.mkdir(parents=True, exist_ok=True)
-    path = run_dir / STATUS_FILE
-    temporary = path.with_name(path.name + ".tmp")
-    temporary.write_text(json.dumps(stamped.to_dict(), indent=2) + "\n")
-    os.replace(temporary, path)
+    write_text_atomically(run_dir / STATUS_FILE, json.dumps(stamped.to_dict(), indent=2) + "\n")
     return stamped
 
 

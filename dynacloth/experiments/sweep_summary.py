@@ -3,12 +3,12 @@
 from __future__ import annotations
 
 import json
-import os
 import time
 from collections import Counter
 from pathlib import Path
 from typing import Any
 
+from dynacloth.experiments.files import write_text_atomically
 from dynacloth.experiments.sweep_status import RunStatus
 
 SUMMARY_FILE = "sweep_summary.json"
@@ -46,11 +46,7 @@ def write_summary(sweep_dir: Path, statuses: list[RunStatus], meta: dict[str, An
         "counts": dict(Counter(status.status for status in statuses)),
         "runs": [status.to_dict() for status in statuses],
     }
-    path = sweep_dir / SUMMARY_FILE
-    temporary = path.with_name(path.name + ".tmp")
-    temporary.write_text(json.dumps(record, indent=2) + "\n")
-    os.replace(temporary, path)
-    return path
+    return write_text_atomically(sweep_dir / SUMMARY_FILE, json.dumps(record, indent=2) + "\n")
 
 
 def format_seconds(seconds: float) -> str:

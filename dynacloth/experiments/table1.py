@@ -17,6 +17,7 @@ import numpy as np
 from tqdm import tqdm
 
 from dynacloth.demos.randomisation import MODES
+from dynacloth.experiments.files import write_text_atomically
 
 TASKS: tuple[str, ...] = ("diagonal-fold", "sideways-fold", "place-on-table")
 PAPER_TABLE1: dict[str, dict[str, tuple[float, float]]] = {
@@ -164,16 +165,10 @@ def write_table1(out_dir: str | os.PathLike[str], config: Table1Config, cells: l
         "paper": {mode: {t: list(v) for t, v in row.items()} for mode, row in PAPER_TABLE1.items()},
         "cell_seconds_total": wall,
     }
-    _write_atomically(out / "table1.json", json.dumps(record, indent=2) + "\n")
+    write_text_atomically(out / "table1.json", json.dumps(record, indent=2) + "\n")
     header = (
         f"Scripted demonstrators: success over {config.repeats} x {config.episodes} episodes "
         f"(mean ± std over repeats), action noise {config.action_noise}; {wall:.0f} s of episodes.\n\n"
     )
-    _write_atomically(out / "table1.md", header + markdown_table(cells))
+    write_text_atomically(out / "table1.md", header + markdown_table(cells))
     return out
-
-
-def _write_atomically(path: Path, text: str) -> None:
-    temporary = path.with_name(path.name + ".tmp")
-    temporary.write_text(text)
-    os.replace(temporary, path)

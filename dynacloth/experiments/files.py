@@ -1,0 +1,14 @@
+"""Writing result files so that a reader never sees half of one."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+
+def write_text_atomically(path: Path, text: str) -> Path:
+    """Write text to a temporary file beside path, then rename it over path; return path."""
+    temporary = path.with_name(path.name + ".tmp")
+    temporary.write_text(text)
+    os.replace(temporary, path)
+    return path
