@@ -12,7 +12,7 @@ reset alone by the autoreset; the other worlds go on untouched.
 from __future__ import annotations
 
 import os
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from copy import deepcopy
 from functools import partial
@@ -24,8 +24,6 @@ from gymnasium.envs.registration import load_env_creator
 from gymnasium.vector import AutoresetMode, SyncVectorEnv
 from gymnasium.vector.utils import concatenate, iterate
 from gymnasium.wrappers import TimeLimit
-
-StepResult = tuple[Any, float, bool, bool, dict[str, Any]]
 
 
 class ClothVectorEnv(SyncVectorEnv):
@@ -156,11 +154,3 @@ def vector_entry_point(task_name: str) -> str:
     """The ``module:function`` string registered as a task's vector entry point (a string, not a
     callable, so that the env spec stays serialisable, e.g. for Minari datasets)."""
     return f"{__name__}:{task_name.replace('-', '_')}_vector_env"
-
-
-def make_cloth_vector_env(env_id: str, num_envs: int, seeds: Sequence[int] | None = None, **kwargs: Any):
-    """Convenience: a ClothVectorEnv, already reset with ``seeds`` when given."""
-    envs = ClothVectorEnv(env_id, num_envs, **kwargs)
-    if seeds is not None:
-        envs.reset(seed=list(seeds))
-    return envs
