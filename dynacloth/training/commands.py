@@ -115,10 +115,12 @@ def config_from_args(args: argparse.Namespace) -> DDPGConfig:
 def run_train(args: argparse.Namespace) -> int:
     # Lazy imports keep `dynacloth --help` from loading torch.
     from dynacloth.training.checkpoint import CHECKPOINT_FILE
+    from dynacloth.training.run_lock import RunInUseError, check_run_dir_free
     from dynacloth.training.train import train
 
     try:
         config = config_from_args(args)
+        check_run_dir_free(args.out)
         if args.demos is not None and not config.use_demos:
             raise ValueError(f"--demos was given, but method {config.method} uses no demonstrations")
         env_id = resolve_env_id(args.task)
@@ -136,7 +138,7 @@ def run_train(args: argparse.Namespace) -> int:
             resume=args.resume,
             progress_bar=not args.no_progress,
         )
-    except (ValueError, FileExistsError, FileNotFoundError) as error:
+    except (ValueError, FileExistsError, FileNotFoundError, RunInUseError) as error:
         print(f"dynacloth train: error: {error}", file=sys.stderr)
         return 2
     last = result.progress[-1]["test/success_rate"] if result.progress else float("nan")

@@ -29,6 +29,7 @@ from dynacloth.training.logger import PROGRESS_FILE, RunLogger, read_progress, t
 from dynacloth.training.loop import Trainer
 from dynacloth.training.rollout import env_dims, env_horizon, make_reward_fn
 from dynacloth.training.run_info import read_params, write_params
+from dynacloth.training.run_lock import locked_run_dir
 
 DEMOS_FILE = "demos.npz"
 RESUME_MAY_CHANGE = ("n_epochs", "device", "torch_threads")
@@ -56,9 +57,22 @@ def train(
     demos (an EpisodeBatch or a path to a demonstration .npz) is required by the demo methods and is
     copied into the run directory. With resume=True, a run directory holding a checkpoint continues from
     it, with that run's demos, exactly as if it had never stopped; without a checkpoint it starts afresh.
+    Raises RunInUseError while another process trains into out_dir.
     """
     run_dir = Path(out_dir)
-    run_dir.mkdir(parents=True, exist_ok=True)
+    with locked_run_dir(run_dir):
+        return _train_locked(env_id, config, run_dir, env_kwargs, demos, resume, progress_bar)
+
+
+def _train_locked(
+    env_id: str,
+    config: DDPGConfig,
+    run_dir: Path,
+    env_kwargs: dict[str, Any] | None,
+    demos: EpisodeBatch | str | os.PathLike[str] | None,
+    resume: bool,
+    progress_bar: bool,
+) -> TrainResult:
     env_kwargs = dict(env_kwargs or {})
     resuming = resume and (run_dir / CHECKPOINT_FILE).exists()
     if (run_dir / CHECKPOINT_FILE).exists() and not resume:
