@@ -72,11 +72,14 @@ class DDPGConfig:
     q_filter: bool = True
     """Clone a demo action only where the critic rates it above the policy's action."""
 
-    random_eps: float = 0.3
-    """Probability of replacing a training action by a uniform random one. Early code (head: 0.1): the
-    same value is used without demos, where ddpg-her needs the extra exploration."""
-    noise_eps: float = 0.2
-    """Std of the Gaussian action noise, as a fraction of max_u. Early code (head: 0.1), as random_eps."""
+    random_eps: float = 0.1
+    """Probability of replacing a training action by a uniform random one. Branch head (early code: 0.3).
+    A random action also draws the grip at random, so at 0.3 a held corner is dropped every few steps
+    and training episodes almost never finish a fold; on DiagonalFold (seed 0, paper config) test success
+    first reached 0.8 at epoch 5 with 0.1 / 0.1, against epoch 19 with 0.3 / 0.2."""
+    noise_eps: float = 0.1
+    """Std of the Gaussian action noise, as a fraction of max_u. Branch head (early code: 0.2), as
+    random_eps."""
 
     n_epochs: int = 50
     """Training epochs."""
