@@ -69,7 +69,13 @@ def _describe(scores: Scores, cells: list[tuple[str, str]]) -> str:
 def _check(claim: str, cells: list[tuple[str, str]], scores: Scores, test: Callable[[list[float]], bool]):
     values = [_median(scores, task, label) for task, label in cells]
     if any(value is None for value in values):
-        return Verdict(claim, "not tested", "missing runs: " + _describe(scores, cells))
+        missing = [cell for cell, value in zip(cells, values, strict=True) if value is None]
+        present = [cell for cell, value in zip(cells, values, strict=True) if value is not None]
+        names = ", ".join(f"{TASK_NAMES.get(task, task)} {label}" for task, label in missing)
+        evidence = f"no runs of {names}"
+        if present:
+            evidence += "; median final success so far: " + _describe(scores, present)
+        return Verdict(claim, "not tested", evidence)
     status = "supported" if test([v for v in values if v is not None]) else "not supported"
     return Verdict(claim, status, "median final success: " + _describe(scores, cells))
 

@@ -50,3 +50,15 @@ def test_report_marks_claims_supported_refuted_or_untested(tmp_path, capsys) -> 
 
 def test_table1_claims_without_results_are_untested() -> None:
     assert {v.status for v in table1_claims({})} == {"not tested"}
+
+
+def test_an_untested_claim_names_the_missing_runs_and_shows_the_others() -> None:
+    from dynacloth.experiments.report import method_claims
+
+    verdicts = {v.claim: v for v in method_claims({(DIAG, "ddpg-demo-her"): [1.0, 0.8, 0.9]})}
+    verdict = verdicts["DDPG + HER + demonstrations solves all three tasks"]
+    assert verdict.status == "not tested"
+    assert verdict.evidence == (
+        "no runs of SidewaysFold ddpg-demo-her, PlaceOnTable ddpg-demo-her; "
+        "median final success so far: DiagonalFold ddpg-demo-her: 0.90"
+    )
