@@ -30,6 +30,13 @@ class RunCurve:
     success: np.ndarray
     env_steps: np.ndarray
     wall_seconds: float
+    planned_epochs: int | None = None
+    """The run's configured n_epochs (None if params.json does not say); more than len(epochs) while
+    the run is unfinished."""
+
+    @property
+    def finished(self) -> bool:
+        return self.planned_epochs is None or len(self.epochs) >= self.planned_epochs
 
 
 @dataclass(frozen=True)
@@ -72,6 +79,7 @@ def read_run(run_dir: str | Path) -> RunCurve:
         success=np.array([row[SUCCESS_COLUMN] for row in rows]),
         env_steps=np.array([row.get("total/env_steps", math.nan) for row in rows]),
         wall_seconds=float(sum(row.get("time/epoch_s", 0.0) for row in rows)),
+        planned_epochs=None if config.get("n_epochs") is None else int(config["n_epochs"]),
     )
 
 

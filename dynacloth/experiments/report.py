@@ -192,9 +192,8 @@ def _compute_table(runs: list[RunCurve]) -> str:
     lines = ["| run | epochs | env steps | wall time |", "|---|---|---|---|"]
     for run in runs:
         steps = run.env_steps[-1] if len(run.env_steps) else float("nan")
-        lines.append(
-            f"| `{run.run_dir}` | {len(run.epochs)} | {steps:,.0f} | {run.wall_seconds / 3600:.2f} h |"
-        )
+        epochs = f"{len(run.epochs)}" if run.finished else f"{len(run.epochs)} of {run.planned_epochs}"
+        lines.append(f"| `{run.run_dir}` | {epochs} | {steps:,.0f} | {run.wall_seconds / 3600:.2f} h |")
     total = sum(run.wall_seconds for run in runs) / 3600
     return "\n".join(lines) + f"\n\nTotal: {total:.1f} h of wall time over {len(runs)} runs.\n"
 
@@ -239,9 +238,16 @@ def write_report(
             scores = final_scores(runs, group_by)
         verdicts += method_claims(scores) if group_by == "method" else observation_claims(scores)
     sections.append("## The paper's claims against our runs\n\n" + _verdict_table(verdicts))
+    caveat = ""
+    unfinished = [run for run in all_runs if not run.finished]
+    if unfinished:
+        caveat = (
+            f" {len(unfinished)} of {len(all_runs)} runs stopped before their planned epochs (see Compute): "
+            "verdicts that rest on them are provisional."
+        )
     sections.append(
         f"A task is solved when its median final success (mean of the last {LAST_EPOCHS} epochs of each "
-        f"seed) is >= {SOLVED}, and not solved when <= {UNSOLVED}.\n"
+        f"seed) is >= {SOLVED}, and not solved when <= {UNSOLVED}.{caveat}\n"
     )
     if all_runs:
         sections.append("## Compute\n\n" + _compute_table(all_runs))

@@ -12,10 +12,11 @@ from dynacloth.cli import main
 from dynacloth.experiments.curves import find_runs, group_curves, read_run
 
 
-def fake_run(folder, env_id, method, seed, success, points=None):
+def fake_run(folder, env_id, method, seed, success, points=None, planned_epochs=None):
     folder.mkdir(parents=True)
     kwargs = {} if points is None else {"observed_points": points}
-    params = {"config": {"method": method, "seed": seed}, "env_id": env_id, "env_kwargs": kwargs}
+    config = {"method": method, "seed": seed, "n_epochs": planned_epochs or len(success)}
+    params = {"config": config, "env_id": env_id, "env_kwargs": kwargs}
     (folder / "params.json").write_text(json.dumps(params))
     with open(folder / "progress.csv", "w", newline="") as handle:
         writer = csv.writer(handle)

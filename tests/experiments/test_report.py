@@ -62,3 +62,12 @@ def test_an_untested_claim_names_the_missing_runs_and_shows_the_others() -> None
         "no runs of SidewaysFold ddpg-demo-her, PlaceOnTable ddpg-demo-her; "
         "median final success so far: DiagonalFold ddpg-demo-her: 0.90"
     )
+
+
+def test_runs_stopped_before_their_planned_epochs_are_flagged(tmp_path) -> None:
+    fake_run(tmp_path / "runs" / "done", DIAG, "ddpg-her", 0, [0.0, 0.5, 0.9])
+    fake_run(tmp_path / "runs" / "cut", DIAG, "ddpg-her", 1, [0.0, 0.2], planned_epochs=50)
+    assert main(["report", "--ablation", str(tmp_path / "runs"), "--out", str(tmp_path / "report")]) == 0
+    report = (tmp_path / "report" / "report.md").read_text()
+    assert "1 of 2 runs stopped before their planned epochs" in report
+    assert "| 2 of 50 |" in report and "| 3 |" in report
