@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
+from dynacloth.experiments.sweep_status import STATUS_FILE
 from dynacloth.training.logger import PROGRESS_FILE, read_progress
 
 GROUP_FIELDS: tuple[str, ...] = ("method", "observed_points")
@@ -79,8 +80,20 @@ def read_run(run_dir: str | Path) -> RunCurve:
         success=np.array([row[SUCCESS_COLUMN] for row in rows]),
         env_steps=np.array([row.get("total/env_steps", math.nan) for row in rows]),
         wall_seconds=float(sum(row.get("time/epoch_s", 0.0) for row in rows)),
-        planned_epochs=None if config.get("n_epochs") is None else int(config["n_epochs"]),
+        planned_epochs=_planned_epochs(run_dir, config),
     )
+
+
+def _planned_epochs(run_dir: Path, config: dict) -> int | None:
+    """The epochs a run is meant to reach: its config's n_epochs, or its sweep's if larger (a sweep run
+    under a wall-time budget trains one epoch per call, so its params.json holds only the epochs so far)."""
+    planned = config.get("n_epochs")
+    status_path = run_dir / STATUS_FILE
+    if status_path.is_file():
+        swept = json.loads(status_path.read_text()).get("n_epochs")
+        if swept is not None:
+            planned = swept if planned is None else max(planned, swept)
+    return None if planned is None else int(planned)
 
 
 def find_runs(paths: list[str | Path]) -> list[Path]:

@@ -71,3 +71,12 @@ def test_runs_stopped_before_their_planned_epochs_are_flagged(tmp_path) -> None:
     report = (tmp_path / "report" / "report.md").read_text()
     assert "1 of 2 runs stopped before their planned epochs" in report
     assert "| 2 of 50 |" in report and "| 3 |" in report
+
+
+def test_a_sweep_run_stopped_by_its_budget_counts_as_unfinished(tmp_path) -> None:
+    from dynacloth.experiments.curves import read_run
+
+    run = fake_run(tmp_path / "run", DIAG, "ddpg-her", 0, [0.0, 0.2])  # params.json says n_epochs = 2
+    assert read_run(run).finished
+    (run / "sweep_status.json").write_text(json.dumps({"n_epochs": 50, "epochs": 2}))
+    assert read_run(run).planned_epochs == 50 and not read_run(run).finished
