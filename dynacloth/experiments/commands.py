@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 import argparse
+import sys
 import time
 from pathlib import Path
 from typing import Any
 
 from dynacloth.demos.randomisation import MODES
-from dynacloth.experiments.curves import GROUP_FIELDS, find_runs, group_curves, read_run
+from dynacloth.experiments.curves import GROUP_FIELDS, group_curves, read_runs
 from dynacloth.experiments.table1 import TASKS, Table1Config, markdown_table, run_table1, write_table1
 
 
@@ -71,7 +72,12 @@ def add_plot_parser(subparsers: Any) -> argparse.ArgumentParser:
 def run_plot_command(args: argparse.Namespace) -> int:
     from dynacloth.experiments.plot import curve_table, plot_groups  # lazy: matplotlib
 
-    groups = group_curves([read_run(path) for path in find_runs(args.runs)], group_by=args.group_by)
+    runs, skipped = read_runs(args.runs)
+    for reason in skipped:
+        print(f"skipped: {reason}", file=sys.stderr)
+    if not runs:
+        raise ValueError(f"no run under {[str(path) for path in args.runs]} has finished an epoch yet")
+    groups = group_curves(runs, group_by=args.group_by)
     figure = plot_groups(groups, args.out / f"{args.name}.png", title=args.title)
     table = curve_table(groups)
     (args.out / f"{args.name}.md").write_text(table)

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from dynacloth.experiments.sweep_status import STATUS_FILE
+from dynacloth.experiments.sweep_status import read_status
 from dynacloth.training.logger import PROGRESS_FILE, read_progress
 
 GROUP_FIELDS: tuple[str, ...] = ("method", "observed_points")
@@ -88,11 +88,9 @@ def _planned_epochs(run_dir: Path, config: dict) -> int | None:
     """The epochs a run is meant to reach: its config's n_epochs, or its sweep's if larger (a sweep run
     under a wall-time budget trains one epoch per call, so its params.json holds only the epochs so far)."""
     planned = config.get("n_epochs")
-    status_path = run_dir / STATUS_FILE
-    if status_path.is_file():
-        swept = json.loads(status_path.read_text()).get("n_epochs")
-        if swept is not None:
-            planned = swept if planned is None else max(planned, swept)
+    status = read_status(run_dir)
+    if status is not None:
+        planned = status.n_epochs if planned is None else max(planned, status.n_epochs)
     return None if planned is None else int(planned)
 
 
@@ -108,6 +106,19 @@ def find_runs(paths: list[str | Path]) -> list[Path]:
     if not found:
         raise ValueError(f"no training runs (folders with {PROGRESS_FILE}) under {[str(p) for p in paths]}")
     return found
+
+
+def read_runs(paths: list[str | Path]) -> tuple[list[RunCurve], list[str]]:
+    """Every readable run among ``paths`` and below them, and why each other one was skipped (a run that
+    has not finished its first epoch yet, a folder that is not a run)."""
+    runs: list[RunCurve] = []
+    skipped: list[str] = []
+    for path in find_runs(paths):
+        try:
+            runs.append(read_run(path))
+        except ValueError as error:
+            skipped.append(str(error))
+    return runs, skipped
 
 
 def group_curves(runs: list[RunCurve], group_by: str = "method") -> list[CurveGroup]:

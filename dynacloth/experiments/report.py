@@ -10,13 +10,14 @@ from __future__ import annotations
 
 import json
 import os
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from dynacloth.experiments.curves import RunCurve, find_runs, group_curves, read_run
+from dynacloth.experiments.curves import RunCurve, group_curves, read_runs
 from dynacloth.experiments.files import write_text_atomically
 
 LAST_EPOCHS = 3
@@ -227,11 +228,15 @@ def write_report(
         ("Ablation", ablation, "method", "ablation"),
         ("Observation study", observation, "observed_points", "observation"),
     ):
-        if not paths:
-            sections.append(f"## {title}\n\nNo runs given.\n")
+        runs, skipped = read_runs(list(paths)) if paths else ([], [])
+        for reason in skipped:
+            warnings.warn(f"{title}: skipped {reason}", stacklevel=2)
+        if not runs:
+            sections.append(
+                f"## {title}\n\n" + ("No run has finished an epoch yet.\n" if paths else "No runs given.\n")
+            )
             scores: Scores = {}
         else:
-            runs = [read_run(path) for path in find_runs(list(paths))]
             all_runs += runs
             figure = plot_groups(group_curves(runs, group_by=group_by), out / f"{name}.png", title=title)
             sections.append(f"## {title}\n\n![{title}]({figure.name})\n")

@@ -15,7 +15,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from dynacloth.experiments.curves import GROUP_FIELDS, find_runs, read_run
+from dynacloth.experiments.curves import GROUP_FIELDS, read_runs
 
 DEFAULT_SWEEP_OUT = Path("runs/sweeps")
 
@@ -145,12 +145,9 @@ def add_aggregate_parser(subparsers: Any) -> argparse.ArgumentParser:
 def run_aggregate_command(args: argparse.Namespace) -> int:
     from dynacloth.experiments.aggregate import aggregate, markdown_table
 
-    runs = []
-    for path in find_runs(args.runs):
-        try:
-            runs.append(read_run(path))
-        except ValueError as error:
-            print(f"skipped: {error}", file=sys.stderr)
+    runs, skipped = read_runs(args.runs)
+    for reason in skipped:
+        print(f"skipped: {reason}", file=sys.stderr)
     rows = aggregate(
         runs,
         group_by=args.group_by,

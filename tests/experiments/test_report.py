@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import json
 
+import pytest
+
 from dynacloth.cli import main
 from dynacloth.experiments.report import table1_claims
 from tests.experiments.test_plot import fake_run
@@ -75,8 +77,19 @@ def test_runs_stopped_before_their_planned_epochs_are_flagged(tmp_path) -> None:
 
 def test_a_sweep_run_stopped_by_its_budget_counts_as_unfinished(tmp_path) -> None:
     from dynacloth.experiments.curves import read_run
+    from dynacloth.experiments.sweep_status import STOPPED_BY_BUDGET, RunStatus, write_status
 
     run = fake_run(tmp_path / "run", DIAG, "ddpg-her", 0, [0.0, 0.2])  # params.json says n_epochs = 2
     assert read_run(run).finished
-    (run / "sweep_status.json").write_text(json.dumps({"n_epochs": 50, "epochs": 2}))
+    write_status(run, RunStatus("run", str(run), STOPPED_BY_BUDGET, epochs=2, n_epochs=50))
     assert read_run(run).planned_epochs == 50 and not read_run(run).finished
+
+
+def test_a_run_without_epochs_yet_is_skipped_not_fatal(tmp_path, capsys) -> None:
+    fake_run(tmp_path / "runs" / "done", DIAG, "ddpg-her", 0, [0.0, 0.5, 0.9])
+    fake_run(tmp_path / "runs" / "just-started", DIAG, "ddpg-her", 1, [])
+    with pytest.warns(UserWarning, match="no epochs logged yet"):
+        assert main(["report", "--ablation", str(tmp_path / "runs"), "--out", str(tmp_path / "report")]) == 0
+    assert "| 3 |" in (tmp_path / "report" / "report.md").read_text()
+    assert main(["plot", str(tmp_path / "runs"), "--out", str(tmp_path / "fig")]) == 0
+    assert "skipped:" in capsys.readouterr().err
