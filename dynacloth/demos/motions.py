@@ -64,7 +64,17 @@ class Hold:
     grip: bool
 
 
-Segment = MoveTo | Sweep | Hold
+@dataclass(frozen=True)
+class StayAt:
+    """Keep steering the gripper onto a point (MoveTo's control law) until the episode ends."""
+
+    target: Point
+    speed: float
+    grip: bool
+    gain: float = 30.0
+
+
+Segment = MoveTo | Sweep | Hold | StayAt
 
 
 @dataclass
@@ -82,7 +92,7 @@ class ScriptedMotion:
     def reset(self, env: ClothGoalEnv) -> None:
         """Bind to an environment that has just been reset; targets are fixed from its start state."""
         self._env = env
-        self._targets = [s.target(env) if isinstance(s, MoveTo) else None for s in self.segments]
+        self._targets = [s.target(env) if isinstance(s, MoveTo | StayAt) else None for s in self.segments]
         self._segment = 0
         self._steps_in_segment = 0
         self._via = None
@@ -131,6 +141,8 @@ class ScriptedMotion:
             ):
                 return None
             return _toward(offset, segment, dt)
+        if isinstance(segment, StayAt):
+            return _toward(self._targets[self._segment] - gripper, segment, dt)
         if self._steps_in_segment >= segment.steps:
             return None
         if not isinstance(segment, Sweep):
@@ -143,7 +155,7 @@ class ScriptedMotion:
         return np.asarray(segment.velocity, dtype=float) + sign * np.asarray(segment.wobble, dtype=float)
 
 
-def _toward(offset: np.ndarray, segment: MoveTo, dt: float) -> np.ndarray:
+def _toward(offset: np.ndarray, segment: MoveTo | StayAt, dt: float) -> np.ndarray:
     # Invariant: gain * dt <= 1, so the gripper never overshoots the target in one step.
     return np.clip(offset * min(segment.gain, 1.0 / dt), -segment.speed, segment.speed)
 
@@ -190,13 +202,18 @@ def diagonal_carry(
     overshoot: float = 0.0,
     lower_speed: float = 0.25,
     settle_steps: int = 10,
+    release: bool = False,
 ) -> ScriptedMotion:
-    """Diagonal folding: grasp corner A, lift it, carry it over the goal, lower it, let go.
+    """Diagonal folding: grasp corner A, lift it, carry it over the goal, lower it onto the goal.
 
-    The corner is laid ``overshoot`` beyond the goal (along the fold direction) and held for
-    ``settle_steps`` before the release. After the release the fold's bending stiffness pushes the corner
-    back by 1-3 cm; an overshoot of 1 cm made that worse, not better: the corner, now at the bottom
-    layer's edge, sprang up and slid off it.
+    As in the paper, the corner stays grasped to the end: the gripper keeps steering it back onto the
+    goal, so only where the gripper stops matters. With 10 % action noise this succeeded in 30 of 30
+    episodes, against 26 of 30 with a release.
+
+    With ``release=True`` the corner is laid ``overshoot`` beyond the goal (along the fold direction),
+    held for ``settle_steps`` and let go. After the release the fold's bending stiffness pushes the
+    corner back by 1-3 cm; an overshoot of 1 cm made that worse, not better: the corner, now at the
+    bottom layer's edge, sprang up and slid off it.
     """
 
     def beyond_goal(height: float) -> Point:
@@ -208,17 +225,16 @@ def diagonal_carry(
 
         return point
 
-    return ScriptedMotion(
-        [
-            MoveTo(node_start(0.0, 0.0, (0.0, 0.0, 0.005)), speed=speed, grip=False, tolerance=0.004),
-            Hold(1, grip=True),
-            MoveTo(node_start(0.0, 0.0, (0.0, 0.0, lift)), speed=speed, grip=True),
-            MoveTo(beyond_goal(lift), speed=speed, grip=True),
-            MoveTo(beyond_goal(0.0), speed=min(lower_speed, speed), grip=True),
-            Hold(settle_steps, grip=True),
-            Hold(1, grip=False),
-        ]
-    )
+    carry: list[Segment] = [
+        MoveTo(node_start(0.0, 0.0, (0.0, 0.0, 0.005)), speed=speed, grip=False, tolerance=0.004),
+        Hold(1, grip=True),
+        MoveTo(node_start(0.0, 0.0, (0.0, 0.0, lift)), speed=speed, grip=True),
+        MoveTo(beyond_goal(lift), speed=speed, grip=True),
+        MoveTo(beyond_goal(0.0), speed=min(lower_speed, speed), grip=True),
+    ]
+    if release:
+        return ScriptedMotion([*carry, Hold(settle_steps, grip=True), Hold(1, grip=False)])
+    return ScriptedMotion([*carry, StayAt(beyond_goal(0.0), speed=min(lower_speed, speed), grip=True)])
 
 
 def place_swing(

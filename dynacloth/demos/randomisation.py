@@ -6,7 +6,8 @@ and end points) and changes only how the gripper travels between them:
 - ``speed``: every moving segment's speed is multiplied by its own factor drawn from
   ``speed_range``. A MoveTo cruises at ``factor * speed``; a Sweep's velocity is scaled and its step
   count divided by the factor (rounded, then the velocity corrected so that the distance is unchanged).
-  Holds keep their length. Speeds are capped at the gripper's ``max_speed``.
+  Holds keep their length; a final StayAt is left as it is. Speeds are capped at the gripper's
+  ``max_speed``.
 - ``trajectory``: every MoveTo passes through a detour waypoint, the midpoint of its start and end moved
   by a uniform random offset of up to ``detour`` metres per axis (never below the lower end); every
   Sweep bends sideways, perpendicular to its direction, by up to ``detour`` metres at its middle and
@@ -21,7 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from dynacloth.demos.motions import Hold, MoveTo, ScriptedMotion, Segment, Sweep
+from dynacloth.demos.motions import Hold, MoveTo, ScriptedMotion, Segment, StayAt, Sweep
 
 MODES: tuple[str, ...] = ("none", "speed", "trajectory", "speed+trajectory")
 CONTROL_DT = 0.02
@@ -74,7 +75,7 @@ def randomise(
 def _perturb(
     segment: Segment, randomisation: MotionRandomisation, rng: np.random.Generator, max_speed: float
 ) -> Segment:
-    if isinstance(segment, Hold):
+    if isinstance(segment, Hold | StayAt):
         return segment
     factor = rng.uniform(*randomisation.speed_range) if randomisation.speed else 1.0
     offset = rng.uniform(-randomisation.detour, randomisation.detour, size=3)

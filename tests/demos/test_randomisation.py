@@ -120,3 +120,5 @@ def test_demonstrators_succeed_without_randomisation(env_id: str, task: str, see
     for _ in range(env.horizon):
         _, _, _, _, info = env.step(motion())
     assert info["is_success"] and not info["sim_unstable"]
+    if task == "diagonal-fold":  # the corner stays grasped to the end, as in the paper
+        assert env.world.grasped_nodes[0] == env.world.index.node_at(0.0, 0.0)
