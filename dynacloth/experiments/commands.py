@@ -10,7 +10,15 @@ from typing import Any
 
 from dynacloth.demos.randomisation import MODES
 from dynacloth.experiments.curves import GROUP_FIELDS, group_curves, read_runs
-from dynacloth.experiments.table1 import TASKS, Table1Config, markdown_table, run_table1, write_table1
+from dynacloth.experiments.table1 import (
+    TASKS,
+    Table1Config,
+    markdown_table,
+    merge_tables,
+    read_table1,
+    run_table1,
+    write_table1,
+)
 
 
 def add_table1_parser(subparsers: Any) -> argparse.ArgumentParser:
@@ -28,6 +36,11 @@ def add_table1_parser(subparsers: Any) -> argparse.ArgumentParser:
     parser.add_argument("--seed", type=int, default=Table1Config.seed)
     parser.add_argument("--workers", type=int, default=1, help="processes playing cells side by side")
     parser.add_argument("--out", type=Path, default=Path("results/table1"))
+    parser.add_argument(
+        "--update",
+        action="store_true",
+        help="keep the other cells of the table already in --out; replace only the cells played now",
+    )
     parser.add_argument("--no-progress", action="store_true")
     parser.set_defaults(func=run_table1_command)
     return parser
@@ -43,8 +56,13 @@ def run_table1_command(args: argparse.Namespace) -> int:
         seed=args.seed,
         workers=args.workers,
     )
+    kept = read_table1(args.out) if args.update else None  # refuse a bad table before playing
+    if kept is not None:
+        merge_tables(kept, (config, []))
     start = time.perf_counter()
     cells = run_table1(config, progress_bar=not args.no_progress)
+    if kept is not None:
+        config, cells = merge_tables(kept, (config, cells))
     out = write_table1(args.out, config, cells)
     print(markdown_table(cells), end="")
     print(

@@ -153,6 +153,50 @@ def markdown_table(cells: list[Cell]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def read_table1(out_dir: str | os.PathLike[str]) -> tuple[Table1Config, list[Cell]]:
+    """The config and cells of a table written by write_table1."""
+    path = Path(out_dir) / "table1.json"
+    try:
+        record = json.loads(path.read_text())
+        values = record["config"]
+        config = Table1Config(**{**values, "tasks": tuple(values["tasks"]), "modes": tuple(values["modes"])})
+        cells = [Cell(**cell) for cell in record["cells"]]
+    except (OSError, ValueError, KeyError, TypeError) as error:
+        raise ValueError(f"{path} is not a readable Table 1 ({error})") from error
+    return config, cells
+
+
+def merge_tables(
+    kept: tuple[Table1Config, list[Cell]], played: tuple[Table1Config, list[Cell]]
+) -> tuple[Table1Config, list[Cell]]:
+    """``kept``'s cells with every (task, mode, repeat) that ``played`` measured replaced by its cell.
+
+    For re-measuring one task's column (say, after its demonstrator changed) without replaying the
+    others. Both tables must have the same episodes, repeats, noise and seed, so every cell of the
+    result measures the same thing.
+    """
+    (old, old_cells), (new, new_cells) = kept, played
+    for name in ("episodes", "repeats", "action_noise", "seed"):
+        if getattr(old, name) != getattr(new, name):
+            raise ValueError(
+                f"cannot update a table with {name}={getattr(old, name)!r} by cells played with "
+                f"{name}={getattr(new, name)!r}; use the same value or write to another --out"
+            )
+    cells = {(c.task, c.mode, c.repeat): c for c in old_cells}
+    cells.update({(c.task, c.mode, c.repeat): c for c in new_cells})
+    order = sorted(cells, key=lambda key: (TASKS.index(key[0]), MODES.index(key[1]), key[2]))
+    config = Table1Config(
+        episodes=new.episodes,
+        repeats=new.repeats,
+        tasks=tuple(t for t in TASKS if t in old.tasks or t in new.tasks),
+        modes=tuple(m for m in MODES if m in old.modes or m in new.modes),
+        action_noise=new.action_noise,
+        seed=new.seed,
+        workers=new.workers,
+    )
+    return config, [cells[key] for key in order]
+
+
 def write_table1(out_dir: str | os.PathLike[str], config: Table1Config, cells: list[Cell]) -> Path:
     """Write table1.json (config, every cell, summary, paper figures) and table1.md; return out_dir."""
     out = Path(out_dir)

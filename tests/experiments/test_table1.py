@@ -7,7 +7,15 @@ import json
 import pytest
 
 from dynacloth.cli import main
-from dynacloth.experiments.table1 import Cell, Table1Config, markdown_table, summarise
+from dynacloth.experiments.table1 import (
+    Cell,
+    Table1Config,
+    markdown_table,
+    merge_tables,
+    read_table1,
+    summarise,
+    write_table1,
+)
 
 
 def test_table1_command_writes_json_and_markdown(tmp_path, capsys) -> None:
@@ -43,3 +51,39 @@ def test_summary_is_mean_and_std_over_repeats() -> None:
 def test_bad_table1_config_is_refused(kwargs, message) -> None:
     with pytest.raises(ValueError, match=message):
         Table1Config(**kwargs)
+
+
+def test_merge_replaces_only_the_cells_played_again() -> None:
+    config = Table1Config(episodes=10, repeats=2, tasks=("diagonal-fold", "sideways-fold"), modes=("none",))
+    kept = [Cell(t, "none", r, 5, 10, 1.0) for t in ("diagonal-fold", "sideways-fold") for r in range(2)]
+    played = [Cell("diagonal-fold", "none", r, 10, 10, 2.0) for r in range(2)]
+    merged_config, cells = merge_tables((config, kept), (config, played))
+    assert [(c.task, c.repeat, c.successes) for c in cells] == [
+        ("diagonal-fold", 0, 10),
+        ("diagonal-fold", 1, 10),
+        ("sideways-fold", 0, 5),
+        ("sideways-fold", 1, 5),
+    ]
+    assert merged_config.tasks == ("diagonal-fold", "sideways-fold")
+
+
+def test_update_keeps_the_other_tasks_cells(tmp_path) -> None:
+    out = tmp_path / "table1"
+    kept = Table1Config(episodes=1, repeats=1, tasks=("sideways-fold",), modes=("none",))
+    write_table1(out, kept, [Cell("sideways-fold", "none", 0, 0, 1, 3.0)])
+    argv = ["table1", "--episodes", "1", "--repeats", "1", "--modes", "none", "--no-progress"]
+    assert main([*argv, "--tasks", "diagonal-fold", "--out", str(out), "--update"]) == 0
+    config, cells = read_table1(out)
+    assert config.tasks == ("diagonal-fold", "sideways-fold")
+    assert [(c.task, c.seconds == 3.0) for c in cells] == [("diagonal-fold", False), ("sideways-fold", True)]
+    assert "sideways-fold" in (out / "table1.md").read_text()
+
+
+def test_update_refuses_a_table_of_other_episodes_before_playing(tmp_path, capsys) -> None:
+    out = tmp_path / "table1"
+    write_table1(out, Table1Config(episodes=5, repeats=1, modes=("none",)), [])
+    before = (out / "table1.json").read_text()
+    argv = ["table1", "--episodes", "1", "--repeats", "1", "--tasks", "diagonal-fold", "--no-progress"]
+    assert main([*argv, "--out", str(out), "--update"]) == 2
+    assert "episodes=5" in capsys.readouterr().err
+    assert (out / "table1.json").read_text() == before
