@@ -13,6 +13,7 @@ from dynacloth.experiments.curves import GROUP_FIELDS, group_curves, read_runs
 from dynacloth.experiments.table1 import (
     TASKS,
     Table1Config,
+    check_mergeable,
     markdown_table,
     merge_tables,
     read_table1,
@@ -56,9 +57,9 @@ def run_table1_command(args: argparse.Namespace) -> int:
         seed=args.seed,
         workers=args.workers,
     )
-    kept = read_table1(args.out) if args.update else None  # refuse a bad table before playing
+    kept = read_table1(args.out) if args.update else None
     if kept is not None:
-        merge_tables(kept, (config, []))
+        check_mergeable(kept[0], config)  # before playing, so a refused update costs nothing
     start = time.perf_counter()
     cells = run_table1(config, progress_bar=not args.no_progress)
     if kept is not None:

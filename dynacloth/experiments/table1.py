@@ -166,6 +166,16 @@ def read_table1(out_dir: str | os.PathLike[str]) -> tuple[Table1Config, list[Cel
     return config, cells
 
 
+def check_mergeable(kept: Table1Config, played: Table1Config) -> None:
+    """Raise ValueError unless cells played with ``played`` may replace cells of a ``kept`` table."""
+    for name in ("episodes", "repeats", "action_noise", "seed"):
+        if getattr(kept, name) != getattr(played, name):
+            raise ValueError(
+                f"cannot update a table with {name}={getattr(kept, name)!r} by cells played with "
+                f"{name}={getattr(played, name)!r}; use the same value or write to another --out"
+            )
+
+
 def merge_tables(
     kept: tuple[Table1Config, list[Cell]], played: tuple[Table1Config, list[Cell]]
 ) -> tuple[Table1Config, list[Cell]]:
@@ -176,12 +186,7 @@ def merge_tables(
     result measures the same thing.
     """
     (old, old_cells), (new, new_cells) = kept, played
-    for name in ("episodes", "repeats", "action_noise", "seed"):
-        if getattr(old, name) != getattr(new, name):
-            raise ValueError(
-                f"cannot update a table with {name}={getattr(old, name)!r} by cells played with "
-                f"{name}={getattr(new, name)!r}; use the same value or write to another --out"
-            )
+    check_mergeable(old, new)
     cells = {(c.task, c.mode, c.repeat): c for c in old_cells}
     cells.update({(c.task, c.mode, c.repeat): c for c in new_cells})
     order = sorted(cells, key=lambda key: (TASKS.index(key[0]), MODES.index(key[1]), key[2]))
