@@ -203,12 +203,18 @@ def diagonal_carry(
     lower_speed: float = 0.25,
     settle_steps: int = 10,
     release: bool = False,
+    grasp_at_start: bool = True,
 ) -> ScriptedMotion:
     """Diagonal folding: grasp corner A, lift it, carry it over the goal, lower it onto the goal.
 
-    As in the paper, the corner stays grasped to the end: the gripper keeps steering it back onto the
+    As in the paper, the corner stays grasped from the first step to the last: the gripper starts within
+    grasp range of corner A and closes at once, and at the end keeps steering the corner back onto the
     goal, so only where the gripper stops matters. With 10 % action noise this succeeded in 30 of 30
     episodes, against 26 of 30 with a release.
+
+    With ``grasp_at_start=False`` the gripper first descends onto the corner with the grip open and closes
+    there. Agents trained on those demonstrations learnt an open grip for the first steps, and a policy
+    that then failed to close wandered off without the corner (5 of 20 episodes of one trained policy).
 
     With ``release=True`` the corner is laid ``overshoot`` beyond the goal (along the fold direction),
     held for ``settle_steps`` and let go. After the release the fold's bending stiffness pushes the
@@ -225,8 +231,9 @@ def diagonal_carry(
 
         return point
 
+    descend = MoveTo(node_start(0.0, 0.0, (0.0, 0.0, 0.005)), speed=speed, grip=False, tolerance=0.004)
     carry: list[Segment] = [
-        MoveTo(node_start(0.0, 0.0, (0.0, 0.0, 0.005)), speed=speed, grip=False, tolerance=0.004),
+        *([] if grasp_at_start else [descend]),
         Hold(1, grip=True),
         MoveTo(node_start(0.0, 0.0, (0.0, 0.0, lift)), speed=speed, grip=True),
         MoveTo(beyond_goal(lift), speed=speed, grip=True),

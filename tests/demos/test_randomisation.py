@@ -117,8 +117,10 @@ def test_demonstrators_succeed_without_randomisation(env_id: str, task: str, see
     motion = scripted_demonstrator(task, "none")(np.random.default_rng(seed))
     motion.reset(env)
     info: dict = {}
+    grasped = []
     for _ in range(env.horizon):
         _, _, _, _, info = env.step(motion())
+        grasped.append(env.world.grasped_nodes[0])
     assert info["is_success"] and not info["sim_unstable"]
-    if task == "diagonal-fold":  # the corner stays grasped to the end, as in the paper
-        assert env.world.grasped_nodes[0] == env.world.index.node_at(0.0, 0.0)
+    if task == "diagonal-fold":  # the corner is grasped from the first step to the last, as in the paper
+        assert grasped == [env.world.index.node_at(0.0, 0.0)] * env.horizon
