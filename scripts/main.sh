@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # The main job: sets up (scripts/setup.sh), then trains DDPG + HER + demonstrations on Diagonal Folding
-# with the paper's configuration for 8 epochs (about 12 minutes on a 2-core CPU), and shows the result:
+# with the paper's configuration for 8 epochs (about 13 minutes on a 2-core CPU), and shows the result:
 # the learning curve (runs/main/learning_curve.png), the best policy's success over 20 fresh episodes, and
 # a video of it (runs/main/diagonal-fold.mp4). Running it again continues the run from its checkpoint.
 # Extra arguments go to `dynacloth train` (e.g. --epochs 30 --seed 1).
