@@ -19,7 +19,7 @@ import mujoco
 import numpy as np
 
 import dynacloth  # noqa: F401
-from dynacloth.envs import TASKS
+from dynacloth.envs import LATEST_TASKS
 
 
 def time_env(env, steps: int, seed: int) -> tuple[float, np.ndarray, list[np.ndarray], list[np.ndarray]]:
@@ -77,7 +77,7 @@ def main() -> None:
     args = parser.parse_args()
     print(f"mujoco {mujoco.__version__}; {args.repeats} x {args.steps} control steps per task\n")
     print(f"{'task':<16}{'env steps/s':>12}{'raw steps/s':>12}{'env/raw time':>14}{'physics ms/step':>17}")
-    for task in TASKS:
+    for task in LATEST_TASKS:
         env = gym.make(task.env_id).unwrapped
         substeps = env.world_config.physics.substeps
         env_time = raw_time = 0.0

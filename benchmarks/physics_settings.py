@@ -43,7 +43,7 @@ def play(task_name: str, changes: dict[str, dict], seeds: range) -> tuple[float,
     """(success rate, median worst goal distance in m, seconds per control step)."""
     task = task_entry(task_name)
     env = gym.make(task.env_id, world_config=world_config(task.env_id, changes))
-    demonstrator = scripted_demonstrator(task.name)
+    demonstrator = scripted_demonstrator(task.env_id)
     successes, worst, seconds, steps = [], [], 0.0, 0
     for seed in seeds:
         rng = np.random.default_rng(seed)

@@ -13,8 +13,8 @@ import imageio.v2 as imageio
 import numpy as np
 
 import dynacloth  # noqa: F401
-from dynacloth.demos.motions import REFERENCE_MOTIONS
-from dynacloth.envs import TASKS
+from dynacloth.demos.motions import reference_motions
+from dynacloth.envs import LATEST_TASKS
 
 FRAME_STEPS = {
     "diagonal-fold": (0, 25, 50, 199),
@@ -30,10 +30,10 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=1)
     args = parser.parse_args()
     args.out.mkdir(parents=True, exist_ok=True)
-    for task in TASKS:
+    for task in LATEST_TASKS:
         env = gym.make(task.env_id, render_mode="rgb_array", render_width=400, render_height=300)
         env.reset(seed=args.seed)
-        motion = REFERENCE_MOTIONS[task.name]["swing"]()
+        motion = reference_motions(task.env_id)["swing"]()
         motion.reset(env.unwrapped)
         wanted = FRAME_STEPS[task.name]
         frames = [env.render()] if 0 in wanted else []

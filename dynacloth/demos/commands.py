@@ -22,7 +22,9 @@ def add_rollout_parser(subparsers: Any) -> argparse.ArgumentParser:
         description="Play open-loop reference motions on a task; print success and optionally save a video.",
     )
     parser.add_argument(
-        "--task", default="sideways-fold", help="diagonal-fold, sideways-fold, place-on-table"
+        "--task",
+        default="sideways-fold",
+        help="diagonal-fold, sideways-fold, place-on-table (latest version), or a Gymnasium id",
     )
     parser.add_argument("--policy", choices=("swing", "quasi-static", "random"), default="swing")
     parser.add_argument("--episodes", type=int, default=3)
@@ -44,7 +46,7 @@ def run_rollout(args: argparse.Namespace) -> int:
     start = time.perf_counter()
     for episode in tqdm(range(args.episodes), desc=f"{task.name} ({args.policy})", unit="episode"):
         successes.append(
-            _play(env, args.policy, task.name, args.seed + episode, frames if args.video else None)
+            _play(env, args.policy, task.env_id, args.seed + episode, frames if args.video else None)
         )
     elapsed = time.perf_counter() - start
     env.close()
@@ -63,7 +65,7 @@ def run_rollout(args: argparse.Namespace) -> int:
 def _play(env: gym.Env, policy: str, task: str, seed: int, frames: list[np.ndarray] | None) -> bool:
     env.reset(seed=seed)
     env.action_space.seed(seed)
-    motion = None if policy == "random" else motions.REFERENCE_MOTIONS[task][policy]()
+    motion = None if policy == "random" else motions.reference_motions(task)[policy]()
     if motion is not None:
         motion.reset(env.unwrapped)
     info: dict[str, Any] = {}

@@ -24,14 +24,13 @@ from dynacloth.demos.demonstrators import scripted_demonstrator
 from dynacloth.demos.episode_log import EpisodeLog, FrameSink, PlayedEpisode
 from dynacloth.demos.randomisation import MODES
 from dynacloth.demos.recording import ACTION_NOISE, record_episodes
-from dynacloth.envs import TASKS, task_entry
+from dynacloth.envs import TASK_NAMES, task_entry
 from dynacloth.replay.episode import EpisodeBatch
 
 METADATA_FORMAT = "dynacloth-demos"
 METADATA_VERSION = 1
 """Bumped when a metadata key changes meaning; readers should tolerate keys they do not know."""
 
-TASK_NAMES: tuple[str, ...] = tuple(task.name for task in TASKS)
 OBSERVED_POINTS: tuple[int, ...] = (4, 8, 12)
 
 

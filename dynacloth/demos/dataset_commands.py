@@ -15,9 +15,6 @@ import time
 from pathlib import Path
 from typing import Any
 
-import gymnasium as gym
-from gymnasium.envs.registration import load_env_creator
-
 from dynacloth.demos.dataset import OBSERVED_POINTS, TASK_NAMES, RecordingConfig, record_dataset
 from dynacloth.demos.randomisation import MODES
 from dynacloth.demos.recording import ACTION_NOISE
@@ -225,9 +222,10 @@ def _recording_config(
 
 
 def _control_dt(env_id: str) -> float:
-    """Seconds per control step of the task's default world, read without building the env."""
-    env_class = load_env_creator(gym.spec(env_id).entry_point)
-    return float(env_class.default_world_config().physics.control_dt)
+    """Seconds per control step of the task's version's world, read without building the env."""
+    from dynacloth.sim.versions import physics_preset
+
+    return float(physics_preset(task_entry(env_id).version).physics.control_dt)
 
 
 def _require_suffix(path: Path, suffix: str, flag: str) -> None:

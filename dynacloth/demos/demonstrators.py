@@ -6,7 +6,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from dynacloth.demos.motions import REFERENCE_MOTIONS, ScriptedMotion
+from dynacloth.demos.motions import ScriptedMotion, reference_motions
 from dynacloth.demos.randomisation import MotionRandomisation, randomise
 
 MotionFactory = Callable[[np.random.Generator], ScriptedMotion]
@@ -16,16 +16,20 @@ MotionFactory = Callable[[np.random.Generator], ScriptedMotion]
 def scripted_demonstrator(
     task: str, randomisation: MotionRandomisation | str = "none", max_speed: float = 2.0
 ) -> MotionFactory:
-    """A factory of the task's demonstrator motions (``task`` is a CLI name such as ``sideways-fold``).
+    """A factory of the task's demonstrator motions.
+
+    ``task`` is a command-line name such as ``sideways-fold`` (the latest environment version) or a
+    Gymnasium id such as ``dynacloth/SidewaysFold-v0`` (that version's demonstrator).
 
     The demonstrator is the task's reference swing (the slow carry for the static Diagonal Folding), with
     ``randomisation`` (a MotionRandomisation or just its mode name) applied afresh in every episode.
     """
-    if task not in REFERENCE_MOTIONS:
-        raise ValueError(f"no scripted demonstrator for task {task!r}; known: {sorted(REFERENCE_MOTIONS)}")
+    try:
+        reference = reference_motions(task)["swing"]
+    except ValueError as error:
+        raise ValueError(f"no scripted demonstrator for task {task!r}: {error}") from None
     if isinstance(randomisation, str):
         randomisation = MotionRandomisation(mode=randomisation)
-    reference = REFERENCE_MOTIONS[task]["swing"]
 
     def make(rng: np.random.Generator) -> ScriptedMotion:
         motion = reference()

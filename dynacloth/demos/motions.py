@@ -74,7 +74,25 @@ class StayAt:
     gain: float = 30.0
 
 
-Segment = MoveTo | Sweep | Hold | StayAt
+@dataclass(frozen=True)
+class Glide:
+    """Move along a straight line to a point in exactly ``steps`` control steps, tracking the line.
+
+    The reference point slides uniformly from where the previous glide's reference ended (or from the
+    gripper, after any other segment) to ``target``; the command is the reference's velocity plus
+    ``gain`` times the gripper's lag behind it. Unlike MoveTo, the timing is fixed and action noise
+    does not accumulate into a drift: it is corrected at ``gain`` (1/s) along the way.
+    """
+
+    target: Point
+    steps: int
+    grip: bool
+    gain: float = 10.0
+    via_offset: tuple[float, float, float] | None = None
+    """A detour: the line bends through its midpoint moved by this offset and back to the target."""
+
+
+Segment = MoveTo | Sweep | Hold | StayAt | Glide
 
 
 @dataclass
@@ -88,14 +106,20 @@ class ScriptedMotion:
     _segment: int = field(default=0, init=False, repr=False)
     _steps_in_segment: int = field(default=0, init=False, repr=False)
     _via: np.ndarray | None = field(default=None, init=False, repr=False)
+    _glide_from: np.ndarray | None = field(default=None, init=False, repr=False)
+    """Where the last glide's reference ended, while glides follow each other."""
+    _glide_start: np.ndarray | None = field(default=None, init=False, repr=False)
 
     def reset(self, env: ClothGoalEnv) -> None:
         """Bind to an environment that has just been reset; targets are fixed from its start state."""
         self._env = env
-        self._targets = [s.target(env) if isinstance(s, MoveTo | StayAt) else None for s in self.segments]
+        self._targets = [
+            s.target(env) if isinstance(s, MoveTo | StayAt | Glide) else None for s in self.segments
+        ]
         self._segment = 0
         self._steps_in_segment = 0
         self._via = None
+        self._glide_from = None
 
     def __call__(self) -> np.ndarray:
         """The next action."""
@@ -110,6 +134,8 @@ class ScriptedMotion:
             if velocity is not None:
                 self._steps_in_segment += 1
                 return _action(env, velocity / max_speed, segment.grip)
+            if not isinstance(segment, Glide):
+                self._glide_from = None
             self._segment += 1
             self._steps_in_segment = 0
             self._via = None
@@ -141,6 +167,8 @@ class ScriptedMotion:
             ):
                 return None
             return _toward(offset, segment, dt)
+        if isinstance(segment, Glide):
+            return self._glide_velocity(segment, gripper, dt)
         if isinstance(segment, StayAt):
             return _toward(self._targets[self._segment] - gripper, segment, dt)
         if self._steps_in_segment >= segment.steps:
@@ -153,6 +181,28 @@ class ScriptedMotion:
         step = self._steps_in_segment
         sign = 1.0 if step < half else -1.0 if step < 2 * half else 0.0
         return np.asarray(segment.velocity, dtype=float) + sign * np.asarray(segment.wobble, dtype=float)
+
+    def _glide_velocity(self, glide: Glide, gripper: np.ndarray, dt: float) -> np.ndarray | None:
+        step, target = self._steps_in_segment, self._targets[self._segment]
+        if step == 0:
+            self._glide_start = gripper.copy() if self._glide_from is None else self._glide_from
+        start = self._glide_start
+        if step >= glide.steps:
+            self._glide_from = target
+            return None
+        points = [start, target]
+        if glide.via_offset is not None:
+            via = 0.5 * (start + target) + np.asarray(glide.via_offset)
+            via[2] = max(via[2], min(start[2], target[2]))
+            points.insert(1, via)
+        legs = len(points) - 1
+        # Reference at the end of this step, and its velocity, on a path of equal-duration legs.
+        s = (step + 1) / glide.steps * legs
+        leg = min(int(np.ceil(s)) - 1, legs - 1)
+        a, b = points[leg], points[leg + 1]
+        reference = a + (s - leg) * (b - a)
+        velocity = (b - a) * legs / (glide.steps * dt)
+        return velocity + glide.gain * (reference - gripper)
 
 
 def _toward(offset: np.ndarray, segment: MoveTo | StayAt, dt: float) -> np.ndarray:
@@ -316,6 +366,49 @@ def sideways_swing(
     )
 
 
+def sideways_corner_swing(
+    back: float = 0.027,
+    lift: float = 0.08,
+    lift_steps: int = 15,
+    peak: tuple[float, float, float] = (0.002, 0.225, 0.115),
+    swing_steps: int = 18,
+    lay_height: float = 0.065,
+    lay_steps: int = 37,
+    goal_shift_gain: float = 0.0,
+    inward: float = 0.025,
+) -> ScriptedMotion:
+    """Sideways, as in the paper: hold near corner (0, 0) from the first step and swing it over.
+
+    The gripper starts within grasp range of corner (0, 0) and closes at once. It pulls the corner back
+    and up (``back`` behind, ``lift`` above, ``inward`` towards the cloth's middle), swings it up and over
+    the fold line to ``peak`` (relative to the corner's start) in ``swing_steps`` steps, so that the near
+    half flies over and carries the unreachable corner (1, 0) with it, then lays the corner on its goal,
+    from ``lay_height`` above it in ``lay_steps`` steps, and keeps it there. Every move is a Glide: fixed
+    timing, with feedback that corrects action noise on the way. ``goal_shift_gain`` moves where corner
+    (0, 0) is laid by that fraction of how far goal 1 lies from the far corner (1, 1), which drags the
+    swung corner toward its own goal. Parameters came from a cross-entropy search (see the README).
+    """
+
+    def lay_point(height: float) -> Point:
+        def point(env: ClothGoalEnv) -> np.ndarray:
+            far = env.start_node_positions[env.world.index.node_at(1.0, 1.0)]
+            shift = env.goal[1] - far
+            shift[2] = 0.0
+            return env.goal[0] + goal_shift_gain * shift + np.array([0.0, 0.0, height])
+
+        return point
+
+    return ScriptedMotion(
+        [
+            Glide(node_start(0.0, 0.0, (inward, -back, lift)), lift_steps, grip=True),
+            Glide(node_start(0.0, 0.0, peak), swing_steps, grip=True),
+            Glide(lay_point(lay_height), lay_steps, grip=True),
+            Glide(lay_point(0.0), 8, grip=True),
+            StayAt(lay_point(0.0), speed=0.5, grip=True, gain=10.0),
+        ]
+    )
+
+
 def sideways_quasi_static(grasp_u: float = 0.0, lift: float = 0.05, speed: float = 0.1) -> ScriptedMotion:
     """Sideways without a swing: carry near-edge node (grasp_u, 0) slowly onto the start position of its
     mirror image (grasp_u, 1), lower it, let go."""
@@ -358,10 +451,23 @@ def goal_point(goal: int, offset: tuple[float, float, float]) -> Point:
     return point
 
 
-REFERENCE_MOTIONS: dict[str, dict[str, Callable[[], ScriptedMotion]]] = {
+_V0_MOTIONS: dict[str, dict[str, Callable[[], ScriptedMotion]]] = {
     "diagonal-fold": {"swing": diagonal_carry, "quasi-static": lambda: diagonal_carry(speed=0.1)},
     "sideways-fold": {"swing": sideways_swing, "quasi-static": sideways_quasi_static},
     "place-on-table": {"swing": place_swing, "quasi-static": place_quasi_static},
 }
-"""Each task's reference motions by policy name. The static task needs no swing: its "swing" is the
-ordinary carry, and its quasi-static one the same carry at 0.1 m/s."""
+
+REFERENCE_MOTIONS: dict[str, dict[str, dict[str, Callable[[], ScriptedMotion]]]] = {
+    "v0": _V0_MOTIONS,
+    "v1": _V0_MOTIONS,
+}
+"""Each environment version's reference motions, by task and policy name. The static task needs no
+swing: its "swing" is the ordinary carry, and its quasi-static one the same carry at 0.1 m/s."""
+
+
+def reference_motions(task: str) -> dict[str, Callable[[], ScriptedMotion]]:
+    """The reference motions of a task given by command-line name (latest version) or Gymnasium id."""
+    from dynacloth.envs.registration import task_entry
+
+    entry = task_entry(task)
+    return REFERENCE_MOTIONS[entry.version][entry.name]

@@ -4,14 +4,14 @@ Every mode keeps the motion's waypoints (where each segment starts and ends, hen
 and end points) and changes only how the gripper travels between them:
 
 - ``speed``: every moving segment's speed is multiplied by its own factor drawn from
-  ``speed_range``. A MoveTo cruises at ``factor * speed``; a Sweep's velocity is scaled and its step
-  count divided by the factor (rounded, then the velocity corrected so that the distance is unchanged).
-  Holds keep their length; a final StayAt is left as it is. Speeds are capped at the gripper's
-  ``max_speed``.
-- ``trajectory``: every MoveTo passes through a detour waypoint, the midpoint of its start and end moved
-  by a uniform random offset of up to ``detour`` metres per axis (never below the lower end); every
-  Sweep bends sideways, perpendicular to its direction, by up to ``detour`` metres at its middle and
-  comes back by its end.
+  ``speed_range``. A MoveTo cruises at ``factor * speed``; a Glide takes ``steps / factor`` steps; a
+  Sweep's velocity is scaled and its step count divided by the factor (rounded, then the velocity
+  corrected so that the distance is unchanged). Holds keep their length; a final StayAt is left as it
+  is. Speeds are capped at the gripper's ``max_speed``.
+- ``trajectory``: every MoveTo and Glide passes through a detour waypoint, the midpoint of its start and
+  end moved by a uniform random offset of up to ``detour`` metres per axis (never below the lower end);
+  every Sweep bends sideways, perpendicular to its direction, by up to ``detour`` metres at its middle
+  and comes back by its end.
 - ``speed+trajectory``: both, with independent draws.
 """
 
@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from dynacloth.demos.motions import Hold, MoveTo, ScriptedMotion, Segment, StayAt, Sweep
+from dynacloth.demos.motions import Glide, Hold, MoveTo, ScriptedMotion, Segment, StayAt, Sweep
 
 MODES: tuple[str, ...] = ("none", "speed", "trajectory", "speed+trajectory")
 CONTROL_DT = 0.02
@@ -79,6 +79,13 @@ def _perturb(
         return segment
     factor = rng.uniform(*randomisation.speed_range) if randomisation.speed else 1.0
     offset = rng.uniform(-randomisation.detour, randomisation.detour, size=3)
+    if isinstance(segment, Glide):
+        # Faster is fewer steps over the same line; a speed beyond the gripper's is clipped by the
+        # action space, and the tracking feedback catches up.
+        changes = {"steps": max(1, round(segment.steps / factor))}
+        if randomisation.trajectory:
+            changes["via_offset"] = tuple(float(x) for x in offset)
+        return dataclasses.replace(segment, **changes)
     if isinstance(segment, MoveTo):
         changes: dict = {"speed": min(segment.speed * factor, max_speed)}
         if randomisation.trajectory:

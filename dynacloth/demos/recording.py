@@ -74,7 +74,7 @@ def record_default_demos(
     """The paper's demonstrations: ``n_episodes`` successful noisy runs of the task's reference motion."""
     task = task_entry(env_id)
     env = gym.make(task.env_id, **env_kwargs)
-    demonstrator = scripted_demonstrator(task.name, max_speed=env.unwrapped.world_config.gripper.max_speed)
+    demonstrator = scripted_demonstrator(task.env_id, max_speed=env.unwrapped.world_config.gripper.max_speed)
     batch, tries = record_episodes(env, demonstrator, n_episodes, seed=10_000 + seed)
     env.close()
     print(f"recorded {n_episodes} successful demonstrations of {task.name} in {tries} episodes")

@@ -18,6 +18,7 @@ from dynacloth.envs.observation import ObservationLayout, observed_nodes
 from dynacloth.sim.config import WorldConfig
 from dynacloth.sim.render import CameraView, WorldRenderer
 from dynacloth.sim.scene import SceneLayout
+from dynacloth.sim.versions import LATEST_VERSION, physics_preset
 from dynacloth.sim.world import NO_NODE, ClothWorld, Workspace
 
 Observation = dict[str, np.ndarray]
@@ -80,12 +81,14 @@ class ClothGoalEnv(gym.Env[Observation, np.ndarray]):
         render_mode: str | None = None,
         render_width: int = 640,
         render_height: int = 480,
+        version: str = LATEST_VERSION,
     ) -> None:
         if render_mode not in (None, *self.metadata["render_modes"]):
             raise ValueError(f"render_mode: must be None or 'rgb_array', got {render_mode!r}")
         if world_config is not None and not isinstance(world_config, WorldConfig):
             raise TypeError(f"world_config: expected a WorldConfig, got {type(world_config).__name__}")
-        self.world_config = world_config or self.default_world_config()
+        self.version = version
+        self.world_config = world_config or physics_preset(version)
         self.render_mode = render_mode
         self._render_size = (render_height, render_width)
         self.world = ClothWorld(self.world_config, self._scene_layout())
@@ -110,10 +113,6 @@ class ClothGoalEnv(gym.Env[Observation, np.ndarray]):
         self._renderer: WorldRenderer | None = None
 
     # ------------------------------------------------------------------ task hooks
-    @classmethod
-    def default_world_config(cls) -> WorldConfig:
-        return WorldConfig()
-
     @abstractmethod
     def _scene_layout(self) -> SceneLayout: ...
 

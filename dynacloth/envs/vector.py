@@ -138,19 +138,25 @@ def _make_world(
     return env
 
 
-def diagonal_fold_vector_env(num_envs: int, **kwargs: Any) -> ClothVectorEnv:
-    return ClothVectorEnv("dynacloth/DiagonalFold-v0", num_envs, **kwargs)
+def _vector_env_of(env_id: str) -> Callable[..., ClothVectorEnv]:
+    def make(num_envs: int, **kwargs: Any) -> ClothVectorEnv:
+        return ClothVectorEnv(env_id, num_envs, **kwargs)
+
+    make.__doc__ = f"``num_envs`` worlds of {env_id}."
+    return make
 
 
-def sideways_fold_vector_env(num_envs: int, **kwargs: Any) -> ClothVectorEnv:
-    return ClothVectorEnv("dynacloth/SidewaysFold-v0", num_envs, **kwargs)
+diagonal_fold_v0_vector_env = _vector_env_of("dynacloth/DiagonalFold-v0")
+sideways_fold_v0_vector_env = _vector_env_of("dynacloth/SidewaysFold-v0")
+place_on_table_v0_vector_env = _vector_env_of("dynacloth/PlaceOnTable-v0")
+diagonal_fold_v1_vector_env = _vector_env_of("dynacloth/DiagonalFold-v1")
+sideways_fold_v1_vector_env = _vector_env_of("dynacloth/SidewaysFold-v1")
+place_on_table_v1_vector_env = _vector_env_of("dynacloth/PlaceOnTable-v1")
 
 
-def place_on_table_vector_env(num_envs: int, **kwargs: Any) -> ClothVectorEnv:
-    return ClothVectorEnv("dynacloth/PlaceOnTable-v0", num_envs, **kwargs)
-
-
-def vector_entry_point(task_name: str) -> str:
+def vector_entry_point(env_id: str) -> str:
     """The ``module:function`` string registered as a task's vector entry point (a string, not a
     callable, so that the env spec stays serialisable, e.g. for Minari datasets)."""
-    return f"{__name__}:{task_name.replace('-', '_')}_vector_env"
+    name, version = env_id.split("/")[-1].split("-")
+    snake = "".join(f"_{c.lower()}" if c.isupper() else c for c in name).lstrip("_")
+    return f"{__name__}:{snake}_{version}_vector_env"

@@ -20,6 +20,7 @@ from dynacloth.experiments.table1 import (
     run_table1,
     write_table1,
 )
+from dynacloth.sim.versions import VERSIONS
 
 
 def add_table1_parser(subparsers: Any) -> argparse.ArgumentParser:
@@ -36,6 +37,9 @@ def add_table1_parser(subparsers: Any) -> argparse.ArgumentParser:
     parser.add_argument("--noise", type=float, default=Table1Config.action_noise, help="action noise std")
     parser.add_argument("--seed", type=int, default=Table1Config.seed)
     parser.add_argument("--workers", type=int, default=1, help="processes playing cells side by side")
+    parser.add_argument(
+        "--version", default=Table1Config.version, choices=VERSIONS, help="environment version to play"
+    )
     parser.add_argument("--out", type=Path, default=Path("results/table1"))
     parser.add_argument(
         "--update",
@@ -56,6 +60,7 @@ def run_table1_command(args: argparse.Namespace) -> int:
         action_noise=args.noise,
         seed=args.seed,
         workers=args.workers,
+        version=args.version,
     )
     kept = read_table1(args.out) if args.update else None
     if kept is not None:

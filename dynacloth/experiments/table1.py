@@ -18,6 +18,7 @@ from tqdm import tqdm
 
 from dynacloth.demos.randomisation import MODES
 from dynacloth.experiments.files import write_text_atomically
+from dynacloth.sim.versions import LATEST_VERSION, VERSIONS
 
 TASKS: tuple[str, ...] = ("diagonal-fold", "sideways-fold", "place-on-table")
 PAPER_TABLE1: dict[str, dict[str, tuple[float, float]]] = {
@@ -50,6 +51,8 @@ class Table1Config:
     """Repeat r of a cell resets its episodes with seeds seed + 100_000 * r + k, for k < episodes."""
     workers: int = 1
     """Processes playing cells side by side."""
+    version: str = LATEST_VERSION
+    """Environment version whose tasks and demonstrators are played (``v0`` for the first release)."""
 
     def __post_init__(self) -> None:
         for name in ("episodes", "repeats", "workers"):
@@ -61,6 +64,8 @@ class Table1Config:
         bad_tasks = [task for task in self.tasks if task not in TASKS]
         if bad_tasks or not self.tasks:
             raise ValueError(f"tasks: must be a non-empty subset of {list(TASKS)}, got {list(self.tasks)}")
+        if self.version not in VERSIONS:
+            raise ValueError(f"version: must be one of {list(VERSIONS)}, got {self.version!r}")
         if not self.action_noise >= 0.0:
             raise ValueError(f"action_noise: must be >= 0, got {self.action_noise}")
 
@@ -85,8 +90,9 @@ def play_cell(task: str, mode: str, repeat: int, config: Table1Config) -> Cell:
     from dynacloth.envs import task_entry
 
     start = time.perf_counter()
-    env = gym.make(task_entry(task).env_id)
-    demonstrator = scripted_demonstrator(task, mode, max_speed=env.unwrapped.world_config.gripper.max_speed)
+    env_id = task_entry(task, version=config.version).env_id
+    env = gym.make(env_id)
+    demonstrator = scripted_demonstrator(env_id, mode, max_speed=env.unwrapped.world_config.gripper.max_speed)
     batch, _ = record_episodes(
         env,
         demonstrator,
@@ -158,7 +164,8 @@ def read_table1(out_dir: str | os.PathLike[str]) -> tuple[Table1Config, list[Cel
     path = Path(out_dir) / "table1.json"
     try:
         record = json.loads(path.read_text())
-        values = record["config"]
+        # A table written before environment versions existed was played on v0.
+        values = {"version": "v0", **record["config"]}
         config = Table1Config(**{**values, "tasks": tuple(values["tasks"]), "modes": tuple(values["modes"])})
         cells = [Cell(**cell) for cell in record["cells"]]
     except (OSError, ValueError, KeyError, TypeError) as error:
@@ -168,7 +175,7 @@ def read_table1(out_dir: str | os.PathLike[str]) -> tuple[Table1Config, list[Cel
 
 def check_mergeable(kept: Table1Config, played: Table1Config) -> None:
     """Raise ValueError unless cells played with ``played`` may replace cells of a ``kept`` table."""
-    for name in ("episodes", "repeats", "action_noise", "seed"):
+    for name in ("episodes", "repeats", "action_noise", "seed", "version"):
         if getattr(kept, name) != getattr(played, name):
             raise ValueError(
                 f"cannot update a table with {name}={getattr(kept, name)!r} by cells played with "
@@ -198,6 +205,7 @@ def merge_tables(
         action_noise=new.action_noise,
         seed=new.seed,
         workers=new.workers,
+        version=new.version,
     )
     return config, [cells[key] for key in order]
 
@@ -217,7 +225,8 @@ def write_table1(out_dir: str | os.PathLike[str], config: Table1Config, cells: l
     write_text_atomically(out / "table1.json", json.dumps(record, indent=2) + "\n")
     header = (
         f"Scripted demonstrators: success over {config.repeats} x {config.episodes} episodes "
-        f"(mean ± std over repeats), action noise {config.action_noise}; {wall:.0f} s of episodes.\n\n"
+        f"(mean ± std over repeats), action noise {config.action_noise}, environment version "
+        f"{config.version}; {wall:.0f} s of episodes.\n\n"
     )
     write_text_atomically(out / "table1.md", header + markdown_table(cells))
     return out

@@ -43,6 +43,9 @@ class ClothConfig:
     """Collision radius of the nodes and thickness of the cloth surface (m)."""
     edge_timeconst: float = 0.01
     """Time constant of the soft edge-length constraints (s); smaller is less stretchy."""
+    edge_impedance: float = 0.95
+    """Impedance of the edge-length constraints (MuJoCo solimp dmax, in (0, 1)); a steady load stretches
+    an edge in proportion to (1 - impedance) * edge_timeconst**2, so values near 1 are stiffer."""
     bending_young: float = 2e4
     """Young's modulus of the bending model (Pa); resists folding along a sharp crease."""
     bending_thickness: float = 1e-3
@@ -53,6 +56,8 @@ class ClothConfig:
     """Damping of the flex elasticity (s)."""
     friction: float = 1.0
     """Sliding friction coefficient of the cloth nodes."""
+    air_damping: float = 0.0
+    """Air drag as linear damping of every node's velocity (1/s): each node feels -air_damping * m * v."""
     self_collision: bool = True
     """Collide the cloth with itself (a fold lies on top of the cloth instead of passing through)."""
 
@@ -67,6 +72,8 @@ class ClothConfig:
         )
         _require(self.bending_young >= 0, "ClothConfig", "bending_young", "must be >= 0")
         _require(self.damping >= 0, "ClothConfig", "damping", "must be >= 0")
+        _require(self.air_damping >= 0, "ClothConfig", "air_damping", "must be >= 0")
+        _require(0 < self.edge_impedance < 1, "ClothConfig", "edge_impedance", "must be in (0, 1)")
         _require(0 <= self.poisson < 0.5, "ClothConfig", "poisson", "must be in [0, 0.5)")
         _require(
             self.side / (self.nodes_per_side - 1) > 2 * self.node_radius,

@@ -14,6 +14,7 @@ from enum import Enum
 import mujoco
 import numpy as np
 
+from dynacloth.sim.cloth_skin import SKIN_GROUP, SKIN_NAME, SkinSpec, skin_mesh_xml
 from dynacloth.sim.config import WorldConfig
 
 CLOTH_NAME = "cloth"
@@ -68,6 +69,8 @@ class SceneIndex:
     """Equality id attaching gripper i to node k, shape (n_grippers, N)."""
     flex_id: int
     """Id of the cloth flex."""
+    skin_geom: int
+    """Geom id of the cloth's visual-only skin (last geom; never collides, see dynacloth.sim.cloth_skin)."""
 
     def node_at(self, u: float, v: float) -> int:
         """Index of the node nearest the grid point (u, v), both fractions of the side in [0, 1]."""
@@ -86,6 +89,9 @@ def _world_xml(config: WorldConfig, layout: SceneLayout) -> str:
     sp = cloth.spacing
     cx, cy, cz = layout.cloth_centre
     selfcollide = "auto" if cloth.self_collision else "none"
+    skin = SkinSpec()
+    # MuJoCo's default solimp is (0.9, 0.95, 0.001); only dmax is exposed, dmin follows it down by 0.05.
+    edge_solimp = f"{max(round(cloth.edge_impedance - 0.05, 9), 0.0001)} {cloth.edge_impedance} 0.001"
     bending = (
         f'<elasticity young="{cloth.bending_young}" poisson="{cloth.poisson}" '
         f'thickness="{cloth.bending_thickness}" elastic2d="bend" damping="{cloth.damping}"/>'
@@ -126,6 +132,10 @@ def _world_xml(config: WorldConfig, layout: SceneLayout) -> str:
              width="256" height="256"/>
     <material name="floor" texture="grid" texrepeat="8 8"/>
     <material name="wood" rgba="0.55 0.4 0.28 1"/>
+    <texture name="{SKIN_NAME}" type="2d" builtin="flat" rgb1="0.25 0.45 0.85"
+             width="{skin.texture_size}" height="{skin.texture_size}"/>
+    <material name="{SKIN_NAME}" texture="{SKIN_NAME}" specular="0.05" shininess="0.05" reflectance="0"/>
+    {skin_mesh_xml(skin, n, sp)}
   </asset>
   <worldbody>
     <light pos="0 -0.5 2.0" dir="0 0.25 -1" diffuse="0.8 0.8 0.8"/>
@@ -138,10 +148,15 @@ def _world_xml(config: WorldConfig, layout: SceneLayout) -> str:
     <flexcomp name="{CLOTH_NAME}" type="grid" dim="2" count="{n} {n} 1" spacing="{sp} {sp} {sp}"
               radius="{cloth.node_radius}" mass="{cloth.mass}" pos="{cx} {cy} {cz}"
               euler="{_cloth_euler(layout.cloth_pose)}" rgba="0.25 0.45 0.85 1">
-      <edge equality="true" solref="{cloth.edge_timeconst} 1"/>
+      <edge equality="true" solref="{cloth.edge_timeconst} 1" solimp="{edge_solimp}"/>
       {bending}
       <contact selfcollide="{selfcollide}" condim="3" friction="{cloth.friction} 0.005 0.0001"/>
     </flexcomp>
+    <body name="{SKIN_NAME}">
+      <geom name="{SKIN_NAME}" type="mesh" mesh="{SKIN_NAME}" material="{SKIN_NAME}" group="{SKIN_GROUP}"
+            contype="0" conaffinity="0" mass="0" pos="{cx} {cy} {cz}"
+            euler="{_cloth_euler(layout.cloth_pose)}"/>
+    </body>
   </worldbody>
 </mujoco>"""
 
@@ -167,7 +182,24 @@ def build_scene(config: WorldConfig, layout: SceneLayout) -> tuple[mujoco.MjMode
                 solref=grasp_solref,
             )
     model = spec.compile()
-    return model, _index(model, config, layout)
+    index = _index(model, config, layout)
+    model.opt.viscosity = _air_viscosity(model, index, config)
+    return model, index
+
+
+def _air_viscosity(model: mujoco.MjModel, index: SceneIndex, config: WorldConfig) -> float:
+    """The fluid viscosity that damps every cloth node by ``air_damping`` (1/s).
+
+    MuJoCo's inertia-based fluid model drags a body by 3 pi mu d v, d the mean side of the body's
+    equivalent inertia box (flex nodes may not carry joint damping). Only cloth nodes move under physics,
+    so the medium acts on nothing else.
+    """
+    if config.cloth.air_damping == 0:
+        return 0.0
+    body = index.node_body[0]
+    mass, inertia = model.body_mass[body], model.body_inertia[body]
+    box = np.sqrt(np.maximum(6.0 * (inertia.sum() - 2.0 * inertia) / mass, 0.0))
+    return float(config.cloth.air_damping * mass / (3.0 * np.pi * box.mean()))
 
 
 def _index(model: mujoco.MjModel, config: WorldConfig, layout: SceneLayout) -> SceneIndex:
@@ -199,4 +231,5 @@ def _index(model: mujoco.MjModel, config: WorldConfig, layout: SceneLayout) -> S
             [[model.equality(f"grasp_{i}_{k}").id for k in range(n_nodes)] for i in range(layout.n_grippers)]
         ),
         flex_id=mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_FLEX, CLOTH_NAME),
+        skin_geom=model.geom(SKIN_NAME).id,
     )

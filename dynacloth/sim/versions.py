@@ -1,0 +1,54 @@
+"""The frozen physics of each environment version.
+
+A version's preset never changes once released: ``dynacloth/<Task>-v0`` is built from ``physics_preset
+("v0")`` forever, so the figures measured on it stay reproducible. The dataclass defaults of
+:class:`~dynacloth.sim.config.WorldConfig` are the latest version's preset (a test checks it).
+"""
+
+from __future__ import annotations
+
+from dynacloth.sim.config import ClothConfig, GripperConfig, PhysicsConfig, TableConfig, WorldConfig
+
+VERSIONS: tuple[str, ...] = ("v0", "v1")
+"""Every environment version, oldest first."""
+LATEST_VERSION = VERSIONS[-1]
+
+_PRESETS: dict[str, WorldConfig] = {
+    # The first release: a heavy (1.1 kg/m^2), limp cloth whose edges stretch 30-50 % in a swing.
+    "v0": WorldConfig(
+        cloth=ClothConfig(
+            side=0.3,
+            nodes_per_side=9,
+            mass=0.1,
+            node_radius=0.004,
+            edge_timeconst=0.01,
+            edge_impedance=0.95,
+            bending_young=2e4,
+            bending_thickness=1e-3,
+            poisson=0.2,
+            damping=1e-4,
+            friction=1.0,
+            air_damping=0.0,
+            self_collision=True,
+        ),
+        table=TableConfig(half_size=0.3, thickness=0.04, height=0.6, friction=1.0),
+        gripper=GripperConfig(radius=0.012, max_speed=2.0, grasp_radius=0.03, grasp_timeconst=0.008),
+        physics=PhysicsConfig(
+            timestep=0.004,
+            substeps=5,
+            solver_iterations=50,
+            solver_tolerance=1e-8,
+            gravity=9.81,
+            max_node_speed=20.0,
+            max_edge_strain=4.0,
+        ),
+    ),
+    "v1": WorldConfig(),
+}
+
+
+def physics_preset(version: str) -> WorldConfig:
+    """The world configuration environment version ``version`` (e.g. ``"v1"``) is built with."""
+    if version not in _PRESETS:
+        raise ValueError(f"version: unknown environment version {version!r}; known: {', '.join(VERSIONS)}")
+    return _PRESETS[version]

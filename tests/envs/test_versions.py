@@ -1,0 +1,70 @@
+"""Environment versions: v0 stays frozen, names resolve to the latest version, ids to their own."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+from dynacloth.envs import LATEST_TASKS, TASK_NAMES, TASKS, task_entry
+from dynacloth.sim.config import WorldConfig
+from dynacloth.sim.versions import LATEST_VERSION, VERSIONS, physics_preset
+
+V0_TRAJECTORIES = Path(__file__).parent / "data" / "v0_trajectories.npz"
+V0_IDS = {
+    "diagonal": "dynacloth/DiagonalFold-v0",
+    "sideways": "dynacloth/SidewaysFold-v0",
+    "place": "dynacloth/PlaceOnTable-v0",
+}
+
+
+@pytest.mark.parametrize("name", sorted(V0_IDS))
+def test_v0_replays_the_trajectories_recorded_before_v1_existed(name: str) -> None:
+    expected = np.load(V0_TRAJECTORIES)[name]
+    env = gym.make(V0_IDS[name]).unwrapped
+    obs, _ = env.reset(seed=3)
+    rng = np.random.default_rng(3)
+    played = [obs["observation"]]
+    for _ in range(len(expected) - 1):
+        action = rng.uniform(-1, 1, env.action_space.shape).astype(np.float32)
+        if action.shape[0] == 4:
+            action[3] = 1.0
+        obs, *_ = env.step(action)
+        played.append(obs["observation"])
+    # Bit-identical on one machine; the tolerance leaves room for another CPU's rounding, which random
+    # bang-bang actions amplify within a few steps. Any change of physics moves these by millimetres.
+    np.testing.assert_allclose(np.array(played)[:6], expected[:6], atol=1e-6)
+
+
+def test_the_dataclass_defaults_are_the_latest_preset() -> None:
+    assert WorldConfig() == physics_preset(LATEST_VERSION)
+    assert physics_preset("v0") != physics_preset(LATEST_VERSION)
+
+
+def test_every_task_is_registered_in_every_version() -> None:
+    assert {(t.name, t.version) for t in TASKS} == {(n, v) for n in TASK_NAMES for v in VERSIONS}
+    for task in TASKS:
+        env = gym.make(task.env_id).unwrapped
+        assert env.version == task.version
+        assert env.world_config == physics_preset(task.version)
+
+
+def test_names_mean_the_latest_version_and_ids_their_own() -> None:
+    assert [t.version for t in LATEST_TASKS] == [LATEST_VERSION] * len(TASK_NAMES)
+    assert task_entry("sideways-fold").env_id == f"dynacloth/SidewaysFold-{LATEST_VERSION}"
+    assert task_entry("dynacloth/SidewaysFold-v0").version == "v0"
+    with pytest.raises(ValueError, match="unknown task"):
+        task_entry("dynacloth/SidewaysFold-v9")
+
+
+def test_an_unknown_version_is_refused_by_name() -> None:
+    with pytest.raises(ValueError, match="unknown environment version 'v9'"):
+        physics_preset("v9")
+
+
+def test_a_vector_env_of_an_old_version_builds_that_version() -> None:
+    vec = gym.make_vec("dynacloth/DiagonalFold-v0", num_envs=2, vectorization_mode="vector_entry_point")
+    assert all(env.unwrapped.version == "v0" for env in vec.envs)
+    vec.close()
