@@ -149,25 +149,24 @@ def main(argv: list[str] | None = None) -> None:
     for candidate in candidates:
         m = material(candidate.config)
         print(
-            f"== {candidate.label}: {m['areal_mass_g_m2']:.0f} g/m^2, bending rigidity {m['rigidity_Nm']:.2g} N m "
-            f"(bending length {m['bending_length_cm']:.1f} cm), hanging at rest: "
-            f"{100 * hanging_strain(candidate):.1f} % strain",
+            f"== {candidate.label}: {m['areal_mass_g_m2']:.0f} g/m^2, bending rigidity "
+            f"{m['rigidity_Nm']:.2g} N m (bending length {m['bending_length_cm']:.1f} cm), "
+            f"hanging at rest: {100 * hanging_strain(candidate):.1f} % strain",
             flush=True,
         )
-        print(
-            f"   {'task':<16} {'p99 strain':>10} {'success':>8} {'landing spread':>15} {'ms/step':>8} {'cost':>6}"
-        )
+        header = f"{'task':<16} {'p99 strain':>10} {'success':>8} {'landing spread':>15} {'ms/step':>8}"
+        print(f"   {header} {'cost':>6}")
         for task in args.tasks:
             played = demonstrator_episodes(candidate, task, seeds, placement_only=False)
             spread = float("nan")
             if task in DYNAMIC_TASKS:
-                spread = demonstrator_episodes(candidate, task, seeds, placement_only=True)[
-                    "landing_spread_cm"
-                ]
-            reference_cost.setdefault(task, played["ms_per_step"])
+                placed = demonstrator_episodes(candidate, task, seeds, placement_only=True)
+                spread = placed["landing_spread_cm"]
+            cost = played["ms_per_step"]
+            reference_cost.setdefault(task, cost)
             print(
-                f"   {task:<16} {100 * played['p99_strain']:>9.1f}% {played['success']:>8.2f} {spread:>13.1f}cm "
-                f"{played['ms_per_step']:>8.2f} {played['ms_per_step'] / reference_cost[task]:>5.2f}x",
+                f"   {task:<16} {100 * played['p99_strain']:>9.1f}% {played['success']:>8.2f} "
+                f"{spread:>13.1f}cm {cost:>8.2f} {cost / reference_cost[task]:>5.2f}x",
                 flush=True,
             )
 

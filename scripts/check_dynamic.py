@@ -1,6 +1,6 @@
 """Success rate of each task's reference motions (fast swing vs slow carry) over a range of seeds.
 
-    python scripts/check_dynamic.py [--episodes 20] [--tasks sideways-fold place-on-table]
+    python scripts/check_dynamic.py [--episodes 20] [--tasks sideways-fold place-on-table] [--version v1]
 
 This is the evidence behind "the dynamic tasks are dynamic": a slow pick-and-place inside the workspace
 fails them, a fast swing can solve them; the static task is solved by the slow carry too.
@@ -17,16 +17,17 @@ import numpy as np
 import dynacloth  # noqa: F401
 from dynacloth.demos import motions
 from dynacloth.envs import task_entry
+from dynacloth.sim.versions import LATEST_VERSION, VERSIONS
 
-MOTIONS = {
+SLOW_MOTIONS = {
     "diagonal-fold": {"slow carry": lambda: motions.diagonal_carry(speed=0.1)},
     "sideways-fold": {
-        "fast swing": motions.sideways_swing,
         "slow carry (corner)": motions.sideways_quasi_static,
         "slow carry (edge midpoint)": lambda: motions.sideways_quasi_static(grasp_u=0.5),
     },
-    "place-on-table": {"fast swing": motions.place_swing, "slow carry": motions.place_quasi_static},
+    "place-on-table": {"slow carry": motions.place_quasi_static},
 }
+"""The slow motions, the same in every version; each dynamic task's fast swing is its version's own."""
 
 
 def success_rate(env_id: str, make_motion, seeds: range) -> tuple[float, float]:
@@ -49,12 +50,14 @@ def main() -> None:
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
     parser.add_argument("--episodes", type=int, default=20)
-    parser.add_argument("--tasks", nargs="+", default=list(MOTIONS))
+    parser.add_argument("--tasks", nargs="+", default=list(SLOW_MOTIONS))
+    parser.add_argument("--version", default=LATEST_VERSION, choices=VERSIONS)
     args = parser.parse_args()
     print(f"{'task':<16}{'motion':<28}{'success':>9}{'median worst distance':>24}")
     for name in args.tasks:
-        task = task_entry(name)
-        for label, make_motion in MOTIONS[task.name].items():
+        task = task_entry(name, version=args.version)
+        swing = {"fast swing": motions.reference_motions(task.env_id)["swing"]} if task.dynamic else {}
+        for label, make_motion in {**swing, **SLOW_MOTIONS[task.name]}.items():
             start = time.perf_counter()
             rate, median = success_rate(task.env_id, make_motion, range(args.episodes))
             print(

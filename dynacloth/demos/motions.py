@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from functools import partial
 
 import numpy as np
 
@@ -196,9 +197,10 @@ class ScriptedMotion:
             via[2] = max(via[2], min(start[2], target[2]))
             points.insert(1, via)
         legs = len(points) - 1
-        # Reference at the end of this step, and its velocity, on a path of equal-duration legs.
-        s = (step + 1) / glide.steps * legs
-        leg = min(int(np.ceil(s)) - 1, legs - 1)
+        # The reference now (at the start of this step) on a path of equal-duration legs, and the
+        # velocity of the leg it moves along during the step: on track, the gripper stays on it.
+        s = step / glide.steps * legs
+        leg = min(int(s), legs - 1)
         a, b = points[leg], points[leg + 1]
         reference = a + (s - leg) * (b - a)
         velocity = (b - a) * legs / (glide.steps * dt)
@@ -457,9 +459,19 @@ _V0_MOTIONS: dict[str, dict[str, Callable[[], ScriptedMotion]]] = {
     "place-on-table": {"swing": place_swing, "quasi-static": place_quasi_static},
 }
 
+_V1_PLACE_SWING = {}
+"""place_swing's parameters for the v1 cloth (a cross-entropy search, see the README)."""
+
 REFERENCE_MOTIONS: dict[str, dict[str, dict[str, Callable[[], ScriptedMotion]]]] = {
     "v0": _V0_MOTIONS,
-    "v1": _V0_MOTIONS,
+    "v1": {
+        **_V0_MOTIONS,
+        "sideways-fold": {"swing": sideways_corner_swing, "quasi-static": sideways_quasi_static},
+        "place-on-table": {
+            "swing": partial(place_swing, **_V1_PLACE_SWING),
+            "quasi-static": place_quasi_static,
+        },
+    },
 }
 """Each environment version's reference motions, by task and policy name. The static task needs no
 swing: its "swing" is the ordinary carry, and its quasi-static one the same carry at 0.1 m/s."""

@@ -37,17 +37,19 @@ class ClothConfig:
     """Side length of the square cloth (m)."""
     nodes_per_side: int = 9
     """Mesh resolution: the cloth has nodes_per_side**2 nodes."""
-    mass: float = 0.1
-    """Total mass (kg), spread uniformly over the nodes."""
+    mass: float = 0.0135
+    """Total mass (kg), spread uniformly over the nodes: 150 g/m^2 on the 0.3 m square, a cotton napkin."""
     node_radius: float = 0.004
     """Collision radius of the nodes and thickness of the cloth surface (m)."""
-    edge_timeconst: float = 0.01
-    """Time constant of the soft edge-length constraints (s); smaller is less stretchy."""
-    edge_impedance: float = 0.95
+    edge_timeconst: float = 0.004
+    """Time constant of the soft edge-length constraints (s); smaller is less stretchy; at least two
+    physics timesteps (MuJoCo stiffens nothing beyond that)."""
+    edge_impedance: float = 0.995
     """Impedance of the edge-length constraints (MuJoCo solimp dmax, in (0, 1)); a steady load stretches
     an edge in proportion to (1 - impedance) * edge_timeconst**2, so values near 1 are stiffer."""
-    bending_young: float = 2e4
-    """Young's modulus of the bending model (Pa); resists folding along a sharp crease."""
+    bending_young: float = 3e5
+    """Young's modulus of the bending model (Pa). With the thickness and Poisson ratio it sets the plate
+    bending rigidity E t^3 / (12 (1 - nu^2)): 2.6e-5 N m at the defaults, a cotton napkin's."""
     bending_thickness: float = 1e-3
     """Shell thickness used by the bending model (m)."""
     poisson: float = 0.2
@@ -56,8 +58,9 @@ class ClothConfig:
     """Damping of the flex elasticity (s)."""
     friction: float = 1.0
     """Sliding friction coefficient of the cloth nodes."""
-    air_damping: float = 0.0
-    """Air drag as linear damping of every node's velocity (1/s): each node feels -air_damping * m * v."""
+    air_damping: float = 2.0
+    """Air drag as linear damping of every node's velocity (1/s): each node feels -air_damping * m * v.
+    A 150 g/m^2 cloth falling flat meets about 7/s at its terminal speed, edge-on far less."""
     self_collision: bool = True
     """Collide the cloth with itself (a fold lies on top of the cloth instead of passing through)."""
 
@@ -130,27 +133,27 @@ class GripperConfig:
 class PhysicsConfig:
     """Time stepping and solver settings."""
 
-    timestep: float = 0.004
+    timestep: float = 0.002
     """Physics timestep (s)."""
-    substeps: int = 5
+    substeps: int = 10
     """Physics steps per control step; control period = timestep * substeps."""
-    solver_iterations: int = 50
-    """Maximum iterations of MuJoCo's CG constraint solver per physics step. The solver is two thirds of
-    a step; the demonstrators' episodes use 21-38 iterations on average and hit this cap at times."""
-    solver_tolerance: float = 1e-8
-    """The CG solver stops early once its relative improvement falls below this (MuJoCo's default).
-    1e-6 with 30 iterations made a control step 1.25x cheaper with the demonstrators' success unchanged
-    within a 6-seed sample (benchmarks/physics_settings.py); it stays off until Table 1 is compared
-    under both settings."""
+    solver_iterations: int = 100
+    """Maximum iterations of MuJoCo's CG constraint solver per physics step (the solver is two thirds of
+    a step). With the stiff v1 edges, a cap of 30 let a hard swing of the hanging cloth blow up (edges
+    stretched 8x for a step); 100 is rarely reached, as the tolerance stops the solver first."""
+    solver_tolerance: float = 1e-6
+    """The CG solver stops early once its relative improvement falls below this (MuJoCo's default is
+    1e-8; at the 2 ms timestep 1e-6 keeps the stretch figures and saves a fifth of a step)."""
     gravity: float = 9.81
     """Gravitational acceleration (m/s^2), pointing down -z."""
     max_node_speed: float = 20.0
     """A node faster than this (m/s) marks the simulation as unstable."""
-    max_edge_strain: float = 4.0
+    max_edge_strain: float = 1.0
     """A mesh edge stretched beyond (1 + this) times its rest length marks the simulation as unstable.
 
-    Edge constraints are soft: reference swings stretch edges by 30-50 % and bang-bang random actions by
-    up to ~150 % at the default settings, so only far larger strains mean divergence."""
+    Edge constraints are soft. At the v1 defaults the demonstrators' swings stretch edges by a few per
+    cent and a hard random swing by about 30 %; v0's softer edges stretch 30-50 % in its swings and up to
+    ~150 % under bang-bang random actions, so v0 keeps 4.0."""
 
     def __post_init__(self) -> None:
         _require_positive(self, "timestep", "max_node_speed", "max_edge_strain", "solver_tolerance")

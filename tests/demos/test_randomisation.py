@@ -9,13 +9,14 @@ import pytest
 from dynacloth.demos import motions
 from dynacloth.demos.demonstrators import scripted_demonstrator
 from dynacloth.demos.randomisation import MODES, MotionRandomisation, randomise
+from dynacloth.envs import task_entry
 
 
 def gripper_path(mode: str, seed: int = 0) -> tuple[np.ndarray, list[int], dict]:
     """Noise-free rollout of the diagonal demonstrator: gripper positions, segment index per step, info."""
     env = gym.make("dynacloth/DiagonalFold-v0").unwrapped
     env.reset(seed=seed)
-    motion = scripted_demonstrator("diagonal-fold", mode)(np.random.default_rng(7))
+    motion = scripted_demonstrator("dynacloth/DiagonalFold-v0", mode)(np.random.default_rng(7))
     motion.reset(env)
     positions, segments, info = [], [], {}
     for _ in range(env.horizon):
@@ -71,6 +72,36 @@ def test_speed_keeps_a_sweeps_distance_and_the_speed_cap() -> None:
         assert np.max(np.abs(fast.velocity)) <= 2.0 + 1e-9
 
 
+def test_speed_and_trajectory_keep_a_glides_end_and_change_its_timing_or_path() -> None:
+    glide = motions.Glide(motions.gripper_start((0.0, 0.3, 0.0)), steps=20, grip=True)
+    rng = np.random.default_rng(0)
+    for mode in ("speed", "trajectory"):
+        (changed,) = randomise(motions.ScriptedMotion([glide]), MotionRandomisation(mode=mode), rng).segments
+        assert changed.target is glide.target
+        if mode == "speed":
+            assert 13 <= changed.steps <= 40 and changed.via_offset is None
+        else:
+            assert changed.steps == 20 and np.max(np.abs(changed.via_offset)) <= 0.04
+
+
+def test_a_glide_ends_on_its_target_in_its_steps_through_its_detour() -> None:
+    env = gym.make("dynacloth/DiagonalFold-v1").unwrapped
+    env.reset(seed=0)
+    start = env.world.gripper_positions()[0]
+    glide = motions.Glide(
+        motions.gripper_start((0.0, 0.1, 0.1)), steps=10, grip=False, via_offset=(0.05, 0, 0)
+    )
+    motion = motions.ScriptedMotion([glide, motions.Hold(1, grip=False)])
+    motion.reset(env)
+    path = []
+    for _ in range(10):
+        env.step(motion())
+        path.append(env.world.gripper_positions()[0])
+    assert motion._segment == 0
+    np.testing.assert_allclose(path[-1], start + [0.0, 0.1, 0.1], atol=2e-3)
+    np.testing.assert_allclose(path[4], start + [0.05, 0.05, 0.05], atol=5e-3)  # the bent midpoint
+
+
 def test_same_generator_state_same_perturbation() -> None:
     make = scripted_demonstrator("sideways-fold", "speed+trajectory")
     first, second = make(np.random.default_rng(5)), make(np.random.default_rng(5))
@@ -102,19 +133,26 @@ def test_unknown_task_is_refused() -> None:
 
 
 @pytest.mark.parametrize(
-    ("env_id", "task", "seed"),
+    ("env_id", "seed"),
     [
-        ("dynacloth/DiagonalFold-v0", "diagonal-fold", 0),
-        ("dynacloth/DiagonalFold-v0", "diagonal-fold", 1),
-        ("dynacloth/PlaceOnTable-v0", "place-on-table", 0),
+        ("dynacloth/DiagonalFold-v0", 0),
+        ("dynacloth/DiagonalFold-v0", 1),
+        ("dynacloth/PlaceOnTable-v0", 0),
+        ("dynacloth/DiagonalFold-v1", 0),
+        ("dynacloth/DiagonalFold-v1", 1),
+        ("dynacloth/SidewaysFold-v1", 2),
+        ("dynacloth/SidewaysFold-v1", 3),
+        ("dynacloth/PlaceOnTable-v1", 0),
+        ("dynacloth/PlaceOnTable-v1", 1),
     ],
 )
-def test_demonstrators_succeed_without_randomisation(env_id: str, task: str, seed: int) -> None:
-    # Sideways Folding's demonstrator succeeds in about a quarter of the episodes (the fling is chaotic);
+def test_demonstrators_succeed_without_randomisation(env_id: str, seed: int) -> None:
+    # v0's Sideways demonstrator succeeds in about a quarter of the episodes (the fling is chaotic);
     # tests/envs/test_dynamic.py checks that some of seeds 0-9 are solved.
+    task = task_entry(env_id).name
     env = gym.make(env_id).unwrapped
     env.reset(seed=seed)
-    motion = scripted_demonstrator(task, "none")(np.random.default_rng(seed))
+    motion = scripted_demonstrator(env_id, "none")(np.random.default_rng(seed))
     motion.reset(env)
     info: dict = {}
     grasped = []

@@ -94,11 +94,12 @@ def test_diverging_simulation_truncates_with_finite_observation(env_id: str) -> 
 
 def test_randomised_physics_changes_between_episodes_and_stays_seeded() -> None:
     config = WorldConfig(randomisation=DomainRandomisation(mass_scale=(0.5, 2.0), friction_scale=(0.5, 1.5)))
-    env = gym.make("dynacloth/DiagonalFold-v0", world_config=config).unwrapped
+    env = gym.make("dynacloth/DiagonalFold-v1", world_config=config).unwrapped
+    nominal = config.cloth.mass
     masses = []
     for seed in (0, 1, 0):
         env.reset(seed=seed)
         masses.append(env.world.model.body_mass[env.world.index.node_body].sum())
     assert masses[0] != pytest.approx(masses[1])
     assert masses[0] == pytest.approx(masses[2])
-    assert 0.05 <= min(masses) and max(masses) <= 0.2
+    assert 0.5 * nominal <= min(masses) and max(masses) <= 2.0 * nominal

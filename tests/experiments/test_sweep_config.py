@@ -31,7 +31,7 @@ def test_the_grid_is_every_combination_with_one_folder_level_per_axis(tmp_path):
     assert names[-1] == "diagonal-fold/ddpg-demo-her/p8/hidden_units-32/actor_lr-1e-05/s2"
     last = specs[-1]
     assert last.run_dir == (tmp_path / "out" / "toy" / last.name).resolve()
-    assert (last.env_id, last.env_kwargs) == ("dynacloth/DiagonalFold-v0", {"observed_points": 8})
+    assert (last.env_id, last.env_kwargs) == ("dynacloth/DiagonalFold-v1", {"observed_points": 8})
     assert last.point == {
         "task": "diagonal-fold",
         "method": "ddpg-demo-her",
