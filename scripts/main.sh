@@ -4,6 +4,7 @@
 # the learning curve (runs/main/learning_curve.png), the best policy's success over 20 fresh episodes, and
 # a video of it (runs/main/diagonal-fold.mp4). Running it again continues the run from its checkpoint.
 # Extra arguments go to `dynacloth train` (e.g. --epochs 30 --seed 1).
+# It trains on DiagonalFold-v0, the environment version its figures in the README were measured on.
 # Updates use 2 torch threads where there are 2 cores: twice the update rate on an idle machine. Pass
 # --torch-threads 1 if other work shares the cores (oversubscribed threads make updates far slower).
 set -euo pipefail
@@ -12,8 +13,8 @@ bash scripts/setup.sh
 VENV=${DYNACLOTH_VENV:-.venv}
 RUN=runs/main/diagonal-fold-ddpg-demo-her
 THREADS=$(( $(nproc) >= 2 ? 2 : 1 ))
-"$VENV/bin/dynacloth" train --task diagonal-fold --method ddpg-demo-her --seed 0 --epochs 8 \
+"$VENV/bin/dynacloth" train --task dynacloth/DiagonalFold-v0 --method ddpg-demo-her --seed 0 --epochs 8 \
     --torch-threads "$THREADS" --out "$RUN" --resume "$@"
 "$VENV/bin/dynacloth" plot "$RUN" --out runs/main --name learning_curve \
-    --title "DiagonalFold, DDPG + HER + demonstrations (paper configuration)"
+    --title "DiagonalFold-v0, DDPG + HER + demonstrations (paper configuration)"
 "$VENV/bin/dynacloth" evaluate "$RUN" --episodes 20 --video runs/main/diagonal-fold.mp4 --video-episodes 2

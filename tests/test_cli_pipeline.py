@@ -28,8 +28,13 @@ def test_record_train_resume_plot_evaluate(tmp_path, capsys) -> None:
     rows = read_progress(run / "progress.csv")
     assert [row["epoch"] for row in rows] == [0, 1]
     assert rows[-1]["total/env_steps"] == 2 * 200
-    assert json.loads((run / "params.json").read_text())["config"]["hidden_units"] == 16
+    params = json.loads((run / "params.json").read_text())
+    assert params["config"]["hidden_units"] == 16 and params["config"]["n_epochs"] == 1  # as it started
+    assert [entry["n_epochs"] for entry in params["resumes"]] == [2]
+    assert (params["demos"], params["demos_file"], params["demo_episodes"]) == (str(demos), "demos.npz", 2)
     assert main(["plot", str(run), "--out", str(tmp_path / "fig")]) == 0
     assert (tmp_path / "fig" / "learning_curves.png").is_file()
     assert main(["evaluate", str(run), "--episodes", "1"]) == 0
     assert "success" in capsys.readouterr().out
+    assert main(["evaluate", str(tmp_path / "does-not-exist"), "--episodes", "1"]) == 2
+    assert f"no such run folder: {tmp_path / 'does-not-exist'}" in capsys.readouterr().err

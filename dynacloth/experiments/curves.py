@@ -15,6 +15,7 @@ import numpy as np
 
 from dynacloth.experiments.sweep_status import read_status
 from dynacloth.training.logger import PROGRESS_FILE, read_progress
+from dynacloth.training.run_info import current_config
 
 GROUP_FIELDS: tuple[str, ...] = ("method", "observed_points")
 SUCCESS_COLUMN = "test/success_rate"
@@ -80,13 +81,14 @@ def read_run(run_dir: str | Path) -> RunCurve:
         success=np.array([row[SUCCESS_COLUMN] for row in rows]),
         env_steps=np.array([row.get("total/env_steps", math.nan) for row in rows]),
         wall_seconds=float(sum(row.get("time/epoch_s", 0.0) for row in rows)),
-        planned_epochs=_planned_epochs(run_dir, config),
+        planned_epochs=_planned_epochs(run_dir, current_config(params)),
     )
 
 
 def _planned_epochs(run_dir: Path, config: dict) -> int | None:
-    """The epochs a run is meant to reach: its config's n_epochs, or its sweep's if larger (a sweep run
-    under a wall-time budget trains one epoch per call, so its params.json holds only the epochs so far)."""
+    """The epochs a run is meant to reach: its config's n_epochs (as its latest resume set it), or its
+    sweep's if larger (a sweep run under a wall-time budget trains one epoch per call, so its params.json
+    holds only the epochs so far)."""
     planned = config.get("n_epochs")
     status = read_status(run_dir)
     if status is not None:

@@ -4,6 +4,7 @@ seed lighter in the same colour (as in the paper's figures)."""
 from __future__ import annotations
 
 import os
+import textwrap
 from pathlib import Path
 
 import numpy as np
@@ -40,7 +41,10 @@ def build_figure(groups: list[CurveGroup], title: str = ""):
     tasks = list(dict.fromkeys(group.env_id for group in groups))
     labels = list(dict.fromkeys(group.label for group in groups))
     colours = {label: plt.get_cmap("tab10")(index % 10) for index, label in enumerate(labels)}
-    figure, axes = plt.subplots(1, len(tasks), figsize=(4.2 * len(tasks), 3.4), squeeze=False)
+    # Constrained layout makes room for the (possibly several-line) suptitle as well as the labels.
+    figure, axes = plt.subplots(
+        1, len(tasks), figsize=(4.2 * len(tasks), 3.4), squeeze=False, layout="constrained"
+    )
     for axis, task in zip(axes[0], tasks, strict=True):
         for group in (g for g in groups if g.env_id == task):
             colour = colours[group.label]
@@ -60,9 +64,23 @@ def build_figure(groups: list[CurveGroup], title: str = ""):
         axis.legend(fontsize=8, loc="upper left")
     axes[0][0].set_ylabel("test success rate")
     if title:
-        figure.suptitle(title)
-    figure.tight_layout()
+        fit_suptitle(figure, title)
     return figure
+
+
+def fit_suptitle(figure, title: str, margin: float = 0.96):
+    """figure.suptitle(title), wrapped at word boundaries into as few lines as keep it within `margin`
+    of the figure's width (a single word longer than that is shrunk instead); returns the Text artist."""
+    text = figure.suptitle(title)
+    renderer = figure.canvas.get_renderer()
+    limit = margin * figure.bbox.width
+    width = len(title)
+    while text.get_window_extent(renderer).width > limit and width > 1:
+        width = max(1, int(width * 0.9))
+        text.set_text(textwrap.fill(title, width, break_long_words=False))
+    while text.get_window_extent(renderer).width > limit and text.get_fontsize() > 4:
+        text.set_fontsize(text.get_fontsize() * 0.9)
+    return text
 
 
 def curve_table(groups: list[CurveGroup]) -> str:

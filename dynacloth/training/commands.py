@@ -66,6 +66,12 @@ def add_evaluate_parser(subparsers: Any) -> argparse.ArgumentParser:
     parser.add_argument("--episodes", type=int, default=100)
     parser.add_argument("--video", type=Path, default=None, help="write an .mp4 of the first episodes")
     parser.add_argument("--video-episodes", type=int, default=3)
+    parser.add_argument(
+        "--frame-every",
+        type=int,
+        default=2,
+        help="render every N-th step of the video (default 2; the video always plays in real time)",
+    )
     parser.add_argument("--policy", choices=("best", "last"), default="best")
     parser.add_argument("--seed", type=int, default=None, help="evaluation seed (default: the run's)")
     parser.set_defaults(func=run_evaluate)
@@ -73,12 +79,25 @@ def add_evaluate_parser(subparsers: Any) -> argparse.ArgumentParser:
 
 
 def resolve_env_id(task: str) -> str:
-    """A raw gym id (containing '/') as is; otherwise dynacloth.envs.resolve_task_id(task)."""
-    if "/" in task:
-        return task
+    """dynacloth.envs.resolve_task_id(task): the Gymnasium id of a task name, a dynacloth id checked
+    against the tasks (task_entry's ValueError if it is none), any other id as is (it may be registered
+    later, e.g. by a sweep's worker)."""
     from dynacloth.envs import resolve_task_id  # lazy: the envs pull in MuJoCo
 
     return resolve_task_id(task)
+
+
+def require_registered(task: str, env_id: str) -> None:
+    """ValueError with task_entry's unknown-task message (the wording every sub-command uses) unless
+    Gymnasium knows env_id; so a mistyped id is not a Gymnasium traceback at gym.make. "module:id" ids
+    pass: gym.make registers them by importing the module."""
+    import gymnasium as gym
+
+    from dynacloth.envs import task_entry
+
+    if ":" not in env_id and env_id not in gym.registry:
+        task_entry(task)  # raises; a dynacloth task is always registered, so it never returns here
+        raise ValueError(f"{env_id} is not a registered Gymnasium id")
 
 
 def default_demos(env_id: str, env_kwargs: dict[str, Any], seed: int) -> EpisodeBatch | Path:
@@ -124,6 +143,7 @@ def run_train(args: argparse.Namespace) -> int:
         if args.demos is not None and not config.use_demos:
             raise ValueError(f"--demos was given, but method {config.method} uses no demonstrations")
         env_id = resolve_env_id(args.task)
+        require_registered(args.task, env_id)
         env_kwargs = {} if args.observed_points is None else {"observed_points": args.observed_points}
         demos: EpisodeBatch | Path | None = None
         resuming = args.resume and (args.out / CHECKPOINT_FILE).exists()
@@ -160,6 +180,7 @@ def run_evaluate(args: argparse.Namespace) -> int:
             policy=args.policy,
             video_episodes=args.video_episodes,
             seed=args.seed,
+            frame_every=args.frame_every,
         )
     except (ValueError, FileNotFoundError) as error:
         print(f"dynacloth evaluate: error: {error}", file=sys.stderr)

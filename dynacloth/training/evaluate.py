@@ -17,6 +17,8 @@ from dynacloth.training.run_info import read_params
 
 Z_95 = 1.959963984540054
 """Two-sided 95 % standard normal quantile."""
+VIDEO_FRAME_EVERY = 2
+"""Render every 2nd control step, as the demonstration videos do (at 20 ms a step: 25 fps)."""
 
 
 class EvalResult(NamedTuple):
@@ -49,15 +51,21 @@ def evaluate(
     policy: str = "best",
     video_episodes: int = 3,
     seed: int | None = None,
+    frame_every: int = VIDEO_FRAME_EVERY,
 ) -> EvalResult:
     """Run `episodes` noise-free episodes of run_dir's best (falling back to last) or last policy.
 
     Reset seeds come from a stream of their own, so these episodes differ from training and test ones;
-    seed defaults to the run's seed. With video_path, the first video_episodes episodes are recorded.
+    seed defaults to the run's seed. With video_path, the first video_episodes episodes are recorded,
+    a frame every frame_every steps, at video_fps(env, frame_every): the video plays in real time.
     """
     run_dir = Path(run_dir)
+    if not run_dir.is_dir():
+        raise FileNotFoundError(f"no such run folder: {run_dir}")
     if episodes < 1:
         raise ValueError(f"episodes must be at least 1, got {episodes}")
+    if frame_every < 1:
+        raise ValueError(f"frame_every: must be >= 1 step, got {frame_every}")
     policy_file = _policy_file(run_dir, policy)
     params = read_params(run_dir)
     agent, _ = load_policy(policy_file)
@@ -69,12 +77,18 @@ def evaluate(
         for index in range(episodes):
             recording = frames if index < video_episodes else None
             batch = run_episodes(
-                [env], agent.act, [episode_seed(seed, EVAL_STREAM, index)], horizon, recording
+                [env],
+                agent.act,
+                [episode_seed(seed, EVAL_STREAM, index)],
+                horizon,
+                recording,
+                frame_every=frame_every,
             )
             successes += int(batch.is_success[0, -1])
+        fps = video_fps(env, frame_every)
     finally:
         env.close()
-    written = _write_video(Path(video_path), frames, env) if video_path is not None and frames else None
+    written = _write_video(Path(video_path), frames, fps) if video_path is not None and frames else None
     low, high = wilson_interval(successes, episodes)
     return EvalResult(successes / episodes, low, high, episodes, policy_file, written)
 
@@ -111,10 +125,27 @@ def _make_env(env_id: str, env_kwargs: dict[str, Any], want_video: bool) -> tupl
     return env, []
 
 
-def _write_video(path: Path, frames: list[Any], env: gym.Env) -> Path:
+def control_dt(env: gym.Env) -> float:
+    """Simulated seconds per env step: the cloth world's control_dt; else the env's ``dt`` (as MuJoCo's
+    Gymnasium envs have); else 1 / metadata["render_fps"] (Gymnasium's frames-per-step convention)."""
+    unwrapped = env.unwrapped
+    world_config = getattr(unwrapped, "world_config", None)
+    if world_config is not None:
+        return float(world_config.physics.control_dt)
+    dt = getattr(unwrapped, "dt", None)
+    if isinstance(dt, int | float) and dt > 0:
+        return float(dt)
+    return 1.0 / float(env.metadata.get("render_fps") or 30)
+
+
+def video_fps(env: gym.Env, frame_every: int) -> float:
+    """Frames per simulated second of a video with a frame every frame_every steps: it plays in real time."""
+    return 1.0 / (control_dt(env) * frame_every)
+
+
+def _write_video(path: Path, frames: list[Any], fps: float) -> Path:
     import imageio.v2 as imageio
 
     path.parent.mkdir(parents=True, exist_ok=True)
-    fps = int(env.metadata.get("render_fps") or 30)
     imageio.mimsave(path, [np.asarray(frame, dtype=np.uint8) for frame in frames], fps=fps)
     return path

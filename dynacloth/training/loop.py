@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 
 import gymnasium as gym
@@ -81,8 +81,11 @@ class Trainer:
         batches = [run_episodes(self.envs, self.agent.act, group, self.horizon) for group in groups]
         return concatenate_episodes(batches)
 
-    def run_epoch(self, epoch: int) -> dict[str, float]:
-        """Epoch `epoch` (0-based) of the schedule; returns its progress.csv row."""
+    def run_epoch(self, epoch: int, on_cycle: Callable[[int], None] | None = None) -> dict[str, float]:
+        """Epoch `epoch` (0-based) of the schedule; returns its progress.csv row.
+
+        on_cycle(cycle) is called after each cycle (0-based) has collected its episodes and learnt, before
+        the epoch's test episodes; it only observes (a progress bar), so it cannot change the results."""
         c = self.config
         start = time.perf_counter()
         train_success: list[np.ndarray] = []
@@ -91,6 +94,8 @@ class Trainer:
             episodes = self.collect((epoch * c.n_cycles + cycle) * c.n_rollout_envs)
             train_success.append(episodes.is_success[:, -1])
             stats += self.learn()
+            if on_cycle is not None:
+                on_cycle(cycle)
         tested = self.test(epoch * c.n_test_rollouts)
         test_q = self.agent.q_value(
             tested.obs[:, :-1].reshape(-1, tested.obs.shape[-1]),

@@ -66,14 +66,19 @@ def run_episodes(
     horizon: int,
     frames: list[Any] | None = None,
     diverged: list[int] | None = None,
+    frame_every: int = 1,
 ) -> EpisodeBatch:
-    """One episode on each of the first len(seeds) envs, in lockstep; frames collects envs[0]'s renders.
+    """One episode on each of the first len(seeds) envs, in lockstep; frames collects envs[0]'s renders:
+    after the reset, after every frame_every-th step and after the last step, so 1 + ceil(T / frame_every)
+    frames an episode (as dynacloth.demos' FrameSink renders them).
 
     With several envs, each step runs them on one thread each (MuJoCo releases the GIL while it steps).
     An episode whose simulation diverges (``info["sim_unstable"]``) is cut there: its last observation is
     repeated to the horizon, it counts as unsuccessful, and its index is appended to ``diverged``.
     """
     active = list(envs[: len(seeds)])
+    if frame_every < 1:
+        raise ValueError(f"frame_every: must be >= 1 step, got {frame_every}")
     if len(active) != len(seeds):
         raise ValueError(f"{len(seeds)} seeds for {len(envs)} envs")
     dims = env_dims(active[0])
@@ -122,7 +127,7 @@ def run_episodes(
                 step(0, t)
             else:
                 list(pool.map(step, range(n), [t] * n))
-            if frames is not None:
+            if frames is not None and ((t + 1) % frame_every == 0 or t + 1 == horizon):
                 frames.append(active[0].render())
     finally:
         if pool is not None:

@@ -10,7 +10,6 @@ from typing import Any, NamedTuple
 import gymnasium as gym
 import numpy as np
 import torch
-from tqdm import tqdm
 
 from dynacloth.agents.agent import DDPGAgent
 from dynacloth.agents.config import DDPGConfig
@@ -27,13 +26,19 @@ from dynacloth.training.checkpoint import (
 )
 from dynacloth.training.logger import PROGRESS_FILE, RunLogger, read_progress, truncate_progress
 from dynacloth.training.loop import Trainer
+from dynacloth.training.progress import TrainingProgress
 from dynacloth.training.rollout import env_dims, env_horizon, make_reward_fn
-from dynacloth.training.run_info import read_params, write_params
+from dynacloth.training.run_info import (
+    RESUME_MAY_CHANGE,
+    DemosInfo,
+    read_params,
+    record_resume,
+    write_params,
+)
 from dynacloth.training.run_lock import locked_run_dir
 
 DEMOS_FILE = "demos.npz"
-RESUME_MAY_CHANGE = ("n_epochs", "device", "torch_threads")
-"""Config fields a resumed run may set differently from the run it continues."""
+"""The run folder's copy of its demonstrations, which a resume loads."""
 
 
 class TrainResult(NamedTuple):
@@ -57,7 +62,9 @@ def train(
     demos (an EpisodeBatch or a path to a demonstration .npz) is required by the demo methods and is
     copied into the run directory. With resume=True, a run directory holding a checkpoint continues from
     it, with that run's demos, exactly as if it had never stopped; without a checkpoint it starts afresh.
-    Raises RunInUseError while another process trains into out_dir.
+    A fresh run writes params.json; a resume that has epochs to run leaves it as it is but for an entry
+    appended to its ``resumes`` (see run_info). Raises RunInUseError while another process trains into
+    out_dir; ValueError if a resume changes more than RESUME_MAY_CHANGE.
     """
     run_dir = Path(out_dir)
     with locked_run_dir(run_dir):
@@ -78,7 +85,7 @@ def _train_locked(
     if (run_dir / CHECKPOINT_FILE).exists() and not resume:
         raise FileExistsError(f"{run_dir} already holds a run: resume it or choose another output directory")
     if resuming:
-        demos_source = _check_resumable(run_dir, config, env_id, env_kwargs)
+        _check_resumable(run_dir, config, env_id, env_kwargs)
         demo_batch = load_demos(run_dir / DEMOS_FILE) if config.use_demos else None
     else:
         demo_batch, demos_source = _resolve_demos(config, demos)
@@ -93,14 +100,18 @@ def _train_locked(
         if resuming:
             start, best = restore_checkpoint(run_dir, trainer.agent, trainer.buffer, trainer.rngs)
             truncate_progress(run_dir / PROGRESS_FILE, keep_epochs=start)
+            if start < config.n_epochs:
+                record_resume(run_dir, config, start, torch.get_num_threads())
         else:
             start, best = 0, -math.inf
             truncate_progress(run_dir / PROGRESS_FILE, keep_epochs=0)
+            demos_info = None
             if demo_batch is not None:
                 save_demos(run_dir / DEMOS_FILE, demo_batch)
+                demos_info = DemosInfo(DEMOS_FILE, demo_batch.n_episodes, demos_source)
                 # Demonstrations shape the normaliser too, relabelled like everything else.
                 trainer.update_normalisers(demo_batch)
-        write_params(run_dir, config, env_id, env_kwargs, demos_source)
+            write_params(run_dir, config, env_id, env_kwargs, demos_info, torch.get_num_threads())
         logger = RunLogger(run_dir)
         best = _run_epochs(trainer, logger, run_dir, start, best, progress_bar)
     finally:
@@ -114,21 +125,22 @@ def _train_locked(
 def _run_epochs(
     trainer: Trainer, logger: RunLogger, run_dir: Path, start: int, best: float, progress_bar: bool
 ) -> float:
-    n_epochs = trainer.config.n_epochs
-    bar = tqdm(range(start, n_epochs), initial=start, total=n_epochs, desc="epochs", disable=not progress_bar)
-    for epoch in bar:
-        metrics = trainer.run_epoch(epoch)
-        success = metrics["test/success_rate"]
-        bar.set_postfix(test_success=f"{success:.2f}", best=f"{max(best, success):.2f}")
-        # Order matters for a kill at any point: the CSV row first (a resume drops rows past the
-        # checkpoint), policies next, the checkpoint last.
-        logger.log_epoch(metrics)
-        save_policy(run_dir / LAST_POLICY_FILE, trainer.agent, epoch, success)
-        if success >= best:
-            best = success
-            save_policy(run_dir / BEST_POLICY_FILE, trainer.agent, epoch, success)
-        save_checkpoint(run_dir, epoch + 1, trainer.agent, trainer.buffer, trainer.rngs, best)
-    bar.close()
+    progress = TrainingProgress(trainer.config, start, best, enabled=progress_bar)
+    try:
+        for epoch in range(start, trainer.config.n_epochs):
+            metrics = trainer.run_epoch(epoch, on_cycle=lambda cycle, e=epoch: progress.cycle_done(e, cycle))
+            success = metrics["test/success_rate"]
+            progress.epoch_done(epoch, success, max(best, success))
+            # Order matters for a kill at any point: the CSV row first (a resume drops rows past the
+            # checkpoint), policies next, the checkpoint last.
+            logger.log_epoch(metrics)
+            save_policy(run_dir / LAST_POLICY_FILE, trainer.agent, epoch, success)
+            if success >= best:
+                best = success
+                save_policy(run_dir / BEST_POLICY_FILE, trainer.agent, epoch, success)
+            save_checkpoint(run_dir, epoch + 1, trainer.agent, trainer.buffer, trainer.rngs, best)
+    finally:
+        progress.close()
     return best
 
 
@@ -161,7 +173,7 @@ def build_trainer(config: DDPGConfig, envs: list[gym.Env], demos: EpisodeBatch |
 def _resolve_demos(
     config: DDPGConfig, demos: EpisodeBatch | str | os.PathLike[str] | None
 ) -> tuple[EpisodeBatch | None, str | None]:
-    """(validated demos or None, where they came from, for params.json)."""
+    """(validated demos or None, the resolved path of their file or None for a batch, for params.json)."""
     if not config.use_demos:
         if demos is not None:
             raise ValueError(f"method '{config.method}' uses no demonstrations, but demos were given")
@@ -171,14 +183,13 @@ def _resolve_demos(
             f"method '{config.method}' needs demonstrations: pass demos (a batch or an .npz path)"
         )
     if isinstance(demos, EpisodeBatch):
-        return validate_episode_batch(demos, source="demos"), "<in-memory EpisodeBatch>"
+        return validate_episode_batch(demos, source="demos"), None
     return load_demos(demos), str(Path(demos).resolve())
 
 
-def _check_resumable(
-    run_dir: Path, config: DDPGConfig, env_id: str, env_kwargs: dict[str, Any]
-) -> str | None:
-    """Raise ValueError unless config and env match the run being resumed; return its demos source."""
+def _check_resumable(run_dir: Path, config: DDPGConfig, env_id: str, env_kwargs: dict[str, Any]) -> None:
+    """Raise ValueError unless config and env match the run being resumed (params.json's ``config`` is
+    the run's start, which no resume rewrites)."""
     params = read_params(run_dir)
     stored = params["config"]
     changed = sorted(
@@ -193,4 +204,3 @@ def _check_resumable(
             f"cannot resume {run_dir}: it trained on {params['env_id']} {params['env_kwargs']}, "
             f"not {env_id} {env_kwargs}"
         )
-    return params["demos"]

@@ -83,3 +83,35 @@ def test_folders_without_runs_are_refused(tmp_path, capsys):
     assert "no training runs" in capsys.readouterr().err
     with pytest.raises(ValueError, match="group_by"):
         group_curves([], group_by="colour")
+
+
+@pytest.mark.parametrize(
+    "title",
+    [
+        "DiagonalFold, DDPG + HER + demonstrations (paper configuration)",
+        "A much longer title that keeps going: " * 4 + "Supercalifragilisticexpialidociousnessnesses",
+    ],
+)
+def test_long_titles_fit_in_the_figure(tmp_path, title):
+    from dynacloth.experiments.plot import build_figure
+
+    fake_run(tmp_path / "r", "dynacloth/DiagonalFold-v1", "ddpg-demo-her", 0, [0.1, 0.4])
+    figure = build_figure(group_curves([read_run(tmp_path / "r")]), title=title)
+    figure.canvas.draw()
+    renderer = figure.canvas.get_renderer()
+    extent = figure._suptitle.get_window_extent(renderer)
+    assert figure._suptitle.get_text().split() == title.split()  # wrapped, not cut
+    assert 0 <= extent.x0 and extent.x1 <= figure.bbox.width
+    assert 0 <= extent.y0 and extent.y1 <= figure.bbox.height
+    for axis in figure.axes:  # and the axes make room for it
+        assert axis.get_tightbbox(renderer).y1 <= extent.y0 + 1
+
+
+def test_planned_epochs_follow_the_latest_resume(tmp_path):
+    folder = fake_run(tmp_path / "r", "dynacloth/DiagonalFold-v1", "ddpg-demo-her", 0, [0.1, 0.4])
+    params = json.loads((folder / "params.json").read_text())
+    params["resumes"] = [{"from_epoch": 1, "n_epochs": 5, "device": "cpu", "torch_threads": 2}]
+    (folder / "params.json").write_text(json.dumps(params))
+    run = read_run(folder)
+    assert run.planned_epochs == 5 and not run.finished
+    assert run.seed == 0 and run.method == "ddpg-demo-her"

@@ -18,6 +18,7 @@ from dynacloth.experiments.sweep_run import run_one
 from dynacloth.experiments.sweep_status import read_status
 from dynacloth.replay.demos import save_demos
 from dynacloth.training.logger import read_progress
+from dynacloth.training.run_info import current_config
 from tests.experiments.sweep_files import write_sweep
 from tests.toy_goal_env import ENV_ID, record_demos
 
@@ -94,7 +95,9 @@ def test_more_epochs_on_the_command_line_continue_finished_runs(tmp_path):
     [spec] = expand_sweep(load_sweep(path), tmp_path)
     assert [row["epoch"] for row in read_progress(spec.run_dir / "progress.csv")] == [0, 1]
     params = json.loads((spec.run_dir / "params.json").read_text())
-    assert params["config"]["n_epochs"] == 2 and params["config"]["n_cycles"] == 4
+    # params.json keeps the configuration the run started with and records each resume.
+    assert params["config"]["n_epochs"] == 1 and current_config(params)["n_epochs"] == 2
+    assert current_config(params)["n_cycles"] == 4
 
 
 def test_a_failing_run_is_reported_and_the_others_complete(tmp_path, capsys):

@@ -44,17 +44,29 @@ def test_parsers_and_their_defaults():
     assert (args.method, args.seed, args.epochs, args.n_rollout_envs) == ("ddpg-demo-her", 0, 50, 1)
     assert args.demos is None and args.observed_points is None and not args.resume
     args = parse(["evaluate", "runs/x", "--episodes", "7", "--video", "v.mp4"])
-    assert (args.episodes, str(args.video), args.policy) == (7, "v.mp4", "best")
+    assert (args.episodes, str(args.video), args.policy, args.frame_every) == (7, "v.mp4", "best", 2)
     with pytest.raises(SystemExit):
         parse(["train", "--task", "x", "--out", "y", "--method", "ppo"])
 
 
-def test_task_names_go_through_the_env_registry(monkeypatch):
-    fake = types.ModuleType("dynacloth.envs")
-    fake.resolve_task_id = lambda name: {"diagonal-fold": "dynacloth/DiagonalFold-v0"}[name]
-    monkeypatch.setitem(sys.modules, "dynacloth.envs", fake)
-    assert commands.resolve_env_id("diagonal-fold") == "dynacloth/DiagonalFold-v0"
-    assert commands.resolve_env_id("some-ns/Env-v1") == "some-ns/Env-v1"
+def test_task_names_go_through_the_env_registry():
+    from dynacloth.envs import task_entry
+
+    assert commands.resolve_env_id("diagonal-fold") == task_entry("diagonal-fold").env_id
+    assert commands.resolve_env_id("dynacloth/DiagonalFold-v0") == "dynacloth/DiagonalFold-v0"
+    assert commands.resolve_env_id(ENV_ID) == ENV_ID  # another registered Gymnasium id, as it is
+
+
+@pytest.mark.parametrize("task", ["napkin", "dynacloth/DiagnalFold-v1", "some-ns/Unregistered-v0"])
+def test_unknown_tasks_get_the_registry_message(task, tmp_path, capsys):
+    from dynacloth.envs import task_entry
+
+    with pytest.raises(ValueError) as expected:
+        task_entry(task)
+    argv = ["train", "--task", task, "--method", "ddpg-her", "--out", str(tmp_path / "r"), "--no-progress"]
+    assert run(argv) == 2
+    assert capsys.readouterr().err == f"dynacloth train: error: {expected.value}\n"
+    assert str(expected.value).startswith(f"unknown task {task!r}; known tasks: ")
 
 
 def test_train_then_evaluate_from_the_command_line(tmp_path, small_runs, capsys):
@@ -82,6 +94,7 @@ def test_train_then_evaluate_from_the_command_line(tmp_path, small_runs, capsys)
     assert run(train_argv(2)) == 2
     assert "resume" in capsys.readouterr().err
     assert run(["evaluate", str(tmp_path / "nothing"), "--episodes", "5"]) == 2
+    assert f"no such run folder: {tmp_path / 'nothing'}" in capsys.readouterr().err
 
 
 def test_demo_methods_without_demos_explain_what_to_pass(tmp_path, small_runs, capsys, monkeypatch):

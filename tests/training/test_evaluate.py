@@ -1,8 +1,11 @@
+import math
+import types
+
 import gymnasium as gym
 import numpy as np
 import pytest
 
-from dynacloth.training.evaluate import evaluate, wilson_interval
+from dynacloth.training.evaluate import evaluate, video_fps, wilson_interval
 from dynacloth.training.train import train
 from tests.toy_goal_env import HORIZON, PointReachEnv, register_toy_env, tiny_config
 
@@ -34,11 +37,39 @@ def test_evaluate_reports_success_with_an_interval(run_dir):
 
 
 def test_video_of_a_renderable_env(run_dir, tmp_path):
-    result = evaluate(run_dir, episodes=2, video_path=tmp_path / "out.mp4", video_episodes=1)
-    assert result.video_path == tmp_path / "out.mp4"
     import imageio.v2 as imageio
 
-    assert len(imageio.mimread(result.video_path)) == HORIZON + 1
+    result = evaluate(run_dir, episodes=2, video_path=tmp_path / "out.mp4", video_episodes=1)
+    assert result.video_path == tmp_path / "out.mp4"
+    # The reset state, every 2nd step and the last one (as the demonstration videos).
+    assert len(imageio.mimread(result.video_path)) == 1 + math.ceil(HORIZON / 2)
+    assert imageio.get_reader(result.video_path).get_meta_data()["fps"] == pytest.approx(10 / 2)
+    every = evaluate(run_dir, episodes=1, video_path=tmp_path / "every.mp4", frame_every=1)
+    assert len(imageio.mimread(every.video_path)) == HORIZON + 1
+
+
+def test_video_fps_is_frames_per_simulated_second():
+    # A cloth env: a 20 ms control step, a frame every 2nd step -> 25 fps, whatever render_fps says.
+    physics = types.SimpleNamespace(control_dt=0.02)
+    cloth = types.SimpleNamespace(world_config=types.SimpleNamespace(physics=physics))
+    env = types.SimpleNamespace(unwrapped=cloth, metadata={"render_fps": 99})
+    assert video_fps(env, frame_every=2) == pytest.approx(1 / (0.02 * 2)) == pytest.approx(25.0)
+    assert video_fps(env, frame_every=1) == pytest.approx(50.0)
+    # Gymnasium's MuJoCo envs have dt; other envs fall back to render_fps frames per step.
+    timed = types.SimpleNamespace(unwrapped=types.SimpleNamespace(dt=0.05), metadata={})
+    assert video_fps(timed, frame_every=2) == pytest.approx(10.0)
+    assert video_fps(gym.make(register_toy_env()), frame_every=2) == pytest.approx(5.0)
+
+
+def test_video_fps_of_the_real_cloth_env():
+    from dynacloth.envs import task_entry
+
+    env = gym.make(task_entry("diagonal-fold").env_id)
+    try:
+        control_dt = env.unwrapped.world_config.physics.control_dt
+        assert video_fps(env, frame_every=2) == pytest.approx(1 / (control_dt * 2))
+    finally:
+        env.close()
 
 
 class BlindEnv(PointReachEnv):
@@ -63,6 +94,10 @@ def test_an_env_that_cannot_render_gives_a_warning_and_no_video(tmp_path):
 def test_bad_requests(tmp_path, run_dir):
     with pytest.raises(FileNotFoundError, match="holds no best_policy.pt"):
         evaluate(tmp_path, episodes=5)
+    with pytest.raises(FileNotFoundError, match="no such run folder: .*does-not-exist"):
+        evaluate(tmp_path / "does-not-exist", episodes=5)
+    with pytest.raises(ValueError, match="frame_every"):
+        evaluate(run_dir, episodes=5, frame_every=0)
     with pytest.raises(ValueError, match="episodes"):
         evaluate(run_dir, episodes=0)
     with pytest.raises(ValueError, match="policy"):

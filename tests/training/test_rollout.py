@@ -104,3 +104,13 @@ def test_a_diverged_episode_is_cut_flagged_and_the_others_go_on():
     alone = run_episodes([gym.make(env_id)], towards_goal, [13], HORIZON)
     np.testing.assert_array_equal(batch.obs[2], alone.obs[0])  # threads did not mix the worlds up
     assert np.all(batch.is_success[[0, 2], -1] == 1.0)
+
+
+@pytest.mark.parametrize("every", [1, 2, 3, 7])
+def test_frames_are_the_reset_every_nth_step_and_the_last(every):
+    env = gym.make(register_toy_env(), render_mode="rgb_array")
+    frames: list[np.ndarray] = []
+    run_episodes([env], towards_goal, [0], HORIZON, frames, frame_every=every)
+    assert len(frames) == 1 + -(-HORIZON // every)  # 1 + ceil(T / every), as FrameSink
+    with pytest.raises(ValueError, match="frame_every"):
+        run_episodes([env], towards_goal, [0], HORIZON, frames, frame_every=0)

@@ -29,6 +29,9 @@ def test_a_run_directory_holds_everything(tmp_path, demos):
     assert (params["env_id"], params["env_kwargs"]) == (ENV_ID, {"step_size": 0.2})
     assert set(params["versions"]) == {"python", "torch", "numpy", "mujoco", "gymnasium", "dynacloth"}
     assert params["versions"]["numpy"] == np.__version__
+    # In-memory demonstrations are recorded as the run folder's copy and their count, not a repr.
+    assert (params["demos"], params["demos_file"], params["demo_episodes"]) == (None, "demos.npz", 5)
+    assert params["torch_num_threads"] == torch.get_num_threads() and params["resumes"] == []
 
     rows = read_progress(tmp_path / "progress.csv")
     assert rows == result.progress
@@ -100,6 +103,42 @@ def test_resume_reproduces_an_uninterrupted_run(tmp_path, demos):
     assert a["numpy_rngs"] == b["numpy_rngs"]
 
 
+def test_a_resume_keeps_params_json_and_records_itself(tmp_path, demos):
+    train(ENV_ID, tiny_config(method="ddpg-demo", n_cycles=1), tmp_path, demos=demos, progress_bar=False)
+    started = json.loads((tmp_path / "params.json").read_text())
+    resumed_config = tiny_config(method="ddpg-demo", n_cycles=1, n_epochs=3, torch_threads=2)
+    threads = torch.get_num_threads()
+    try:
+        train(ENV_ID, resumed_config, tmp_path, resume=True, progress_bar=False)
+        # A resume with nothing left to do records nothing.
+        train(ENV_ID, resumed_config, tmp_path, resume=True, progress_bar=False)
+    finally:
+        torch.set_num_threads(threads)
+    params = json.loads((tmp_path / "params.json").read_text())
+    assert {k: v for k, v in params.items() if k != "resumes"} == {
+        k: v for k, v in started.items() if k != "resumes"
+    }
+    assert params["config"]["torch_threads"] == 1 and params["config"]["n_epochs"] == 1
+    [entry] = params["resumes"]
+    assert entry["from_epoch"] == 1 and (entry["n_epochs"], entry["torch_threads"]) == (3, 2)
+    assert entry["torch_num_threads"] == 2 and set(entry) >= {"time", "device", "versions"}
+    # A resume that changes more than RESUME_MAY_CHANGE is still refused, against the run's start.
+    changed = tiny_config(method="ddpg-demo", n_cycles=1, n_epochs=4, batch_size=64)
+    with pytest.raises(ValueError, match=r"\['batch_size'\]"):
+        train(ENV_ID, changed, tmp_path, resume=True, progress_bar=False)
+    assert len(read_progress(tmp_path / "progress.csv")) == 3
+
+
+def test_demos_from_a_file_record_their_source(tmp_path, demos):
+    from dynacloth.replay.demos import save_demos
+
+    path = save_demos(tmp_path / "given.npz", demos)
+    train(ENV_ID, tiny_config(method="ddpg-demo", n_cycles=1), tmp_path / "r", demos=path, progress_bar=False)
+    params = json.loads((tmp_path / "r" / "params.json").read_text())
+    assert params["demos"] == str(path.resolve())
+    assert (params["demos_file"], params["demo_episodes"]) == ("demos.npz", 5)
+
+
 def test_existing_runs_are_not_overwritten_and_mismatched_resumes_are_refused(tmp_path):
     train(ENV_ID, tiny_config(n_cycles=1), tmp_path, progress_bar=False)
     with pytest.raises(FileExistsError, match="resume"):
@@ -162,3 +201,39 @@ def test_diverged_training_episodes_are_not_stored():
     with pytest.warns(UserWarning, match="diverged"):
         metrics = trainer.run_epoch(0)  # training goes on; the lost episodes count as failures
     assert metrics["train/success_rate"] <= 0.5
+
+
+def test_the_progress_bar_moves_every_cycle_and_keeps_the_test_success():
+    import io
+
+    from dynacloth.training.progress import TrainingProgress
+
+    out = io.StringIO()
+    config = tiny_config(n_epochs=3, n_cycles=4, n_rollout_envs=2, n_batches=5)
+    progress = TrainingProgress(config, start_epoch=1, best=0.25, file=out, mininterval=0)
+    assert progress.bar.n == 4 and progress.bar.total == 12  # a resumed run starts at its epoch
+    progress.cycle_done(epoch=1, cycle=0)
+    assert progress.bar.n == 5
+    last = out.getvalue().split("\r")[-1]
+    assert "5/12" in last and "epoch=2/3" in last and "cycle=1/4" in last
+    assert "episodes=10" in last and "updates=25" in last and "best=0.25" in last
+    for cycle in range(1, 4):
+        progress.cycle_done(epoch=1, cycle=cycle)
+    assert "cycle=testing" in out.getvalue().split("\r")[-1]
+    progress.epoch_done(epoch=1, success=0.5, best=0.5)
+    last = out.getvalue().split("\r")[-1]
+    assert "epoch=3/3" in last and "cycle=0/4" in last and "test_success=0.50" in last and "best=0.50" in last
+    for cycle in range(4):
+        progress.cycle_done(epoch=2, cycle=cycle)
+    progress.epoch_done(epoch=2, success=0.0, best=0.5)
+    last = out.getvalue().split("\r")[-1]
+    assert "12/12" in last and "epoch=3/3" in last and "cycle=done" in last and "best=0.50" in last
+    progress.close()
+
+
+def test_train_shows_progress_per_cycle_unless_disabled(tmp_path, capsys):
+    train(ENV_ID, tiny_config(n_cycles=3), tmp_path / "quiet", progress_bar=False)
+    assert capsys.readouterr().err == ""
+    train(ENV_ID, tiny_config(n_cycles=3), tmp_path / "shown", progress_bar=True)
+    err = capsys.readouterr().err
+    assert "3/3" in err and "cycle" in err and "epoch=1/1" in err and "test_success=" in err
