@@ -164,9 +164,10 @@ def main(argv: list[str] | None = None) -> None:
                 spread = placed["landing_spread_cm"]
             cost = played["ms_per_step"]
             reference_cost.setdefault(task, cost)
+            spread_text = f"{spread:>13.1f}cm" if np.isfinite(spread) else f"{'-':>15}"
             print(
                 f"   {task:<16} {100 * played['p99_strain']:>9.1f}% {played['success']:>8.2f} "
-                f"{spread:>13.1f}cm {cost:>8.2f} {cost / reference_cost[task]:>5.2f}x",
+                f"{spread_text} {cost:>8.2f} {cost / reference_cost[task]:>5.2f}x",
                 flush=True,
             )
 

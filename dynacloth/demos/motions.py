@@ -370,14 +370,14 @@ def sideways_swing(
 
 def sideways_corner_swing(
     back: float = 0.027,
-    lift: float = 0.08,
-    lift_steps: int = 15,
-    peak: tuple[float, float, float] = (0.002, 0.225, 0.115),
-    swing_steps: int = 18,
-    lay_height: float = 0.065,
-    lay_steps: int = 37,
-    goal_shift_gain: float = 0.0,
-    inward: float = 0.025,
+    lift: float = 0.069,
+    lift_steps: int = 9,
+    peak: tuple[float, float, float] = (0.027, 0.253, 0.148),
+    swing_steps: int = 21,
+    lay_height: float = 0.072,
+    lay_steps: int = 34,
+    goal_shift_gain: float = -0.232,
+    inward: float = 0.013,
 ) -> ScriptedMotion:
     """Sideways, as in the paper: hold near corner (0, 0) from the first step and swing it over.
 
@@ -387,8 +387,9 @@ def sideways_corner_swing(
     half flies over and carries the unreachable corner (1, 0) with it, then lays the corner on its goal,
     from ``lay_height`` above it in ``lay_steps`` steps, and keeps it there. Every move is a Glide: fixed
     timing, with feedback that corrects action noise on the way. ``goal_shift_gain`` moves where corner
-    (0, 0) is laid by that fraction of how far goal 1 lies from the far corner (1, 1), which drags the
-    swung corner toward its own goal. Parameters came from a cross-entropy search (see the README).
+    (0, 0) is laid by that fraction of how far goal 1 lies from the far corner (1, 1). The defaults came
+    from a cross-entropy search on the v1 cloth (seeds 100-157, half of them with the recordings' action
+    noise), which settled on a small negative gain; they solve 19 of seeds 0-19 without noise.
     """
 
     def lay_point(height: float) -> Point:
@@ -459,7 +460,15 @@ _V0_MOTIONS: dict[str, dict[str, Callable[[], ScriptedMotion]]] = {
     "place-on-table": {"swing": place_swing, "quasi-static": place_quasi_static},
 }
 
-_V1_PLACE_SWING = {}
+_V1_PLACE_SWING = {
+    "back": 0.257,
+    "rise": 0.024,
+    "forward_speed": 1.416,
+    "up_speed": 0.839,
+    "swing_steps": 5,
+    "final_height": 0.04,
+    "lay_speed": 1.712,
+}
 """place_swing's parameters for the v1 cloth (a cross-entropy search, see the README)."""
 
 REFERENCE_MOTIONS: dict[str, dict[str, dict[str, Callable[[], ScriptedMotion]]]] = {
