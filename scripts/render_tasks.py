@@ -18,8 +18,8 @@ from dynacloth.envs import LATEST_TASKS
 
 FRAME_STEPS = {
     "diagonal-fold": (0, 25, 50, 199),
-    "sideways-fold": (0, 16, 21, 299),
-    "place-on-table": (0, 20, 35, 499),
+    "sideways-fold": (0, 20, 28, 299),
+    "place-on-table": (0, 18, 28, 499),
 }
 """Control steps shown for each task: the start, two moments of the motion, the end."""
 

@@ -10,7 +10,7 @@ Workspace (``SidewaysFoldConfig.workspace``):
   (1, 0) is out of reach: a slow carry drags it across the table and leaves it short; only a swing that
   flings the near half over through the fabric brings it to goal 1.
 - ``fold-line``: the gripper cannot cross the fold line at all, so both corners must be flung over. On
-  our MuJoCo cloth no open-loop swing we searched reaches both goals reliably (see the README).
+  v0's cloth no open-loop swing we searched reaches both goals reliably (see the README).
 
 T = 300 steps, delta = 0.05 m, action (vx, vy, vz, grip).
 """
