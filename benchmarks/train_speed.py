@@ -1,23 +1,41 @@
-"""Throughput of the training loop on a cloth task: env steps/s, gradient updates/s, and where time goes.
+"""Epoch time of the training loop on a cloth task, for several agent settings side by side in one run.
 
-Runs a few cycles of the paper's schedule (1 training episode + 40 updates of batch 1024, 4 x 256
-networks) and splits wall time into physics (inside env.step), the rest of collection (policy inference,
-noise, buffer and normaliser updates) and learning (sampling HER batches + gradient steps).
+Each setting plays one shortened epoch of the paper's schedule (``--cycles`` cycles of 1 training
+episode + 40 updates of batch 1024 (896 + 128 demo rows) on 4 x 256 networks, then 10 test episodes)
+and prints its wall time, the busy time of its parts (collection, learning, test; collection and
+learning overlap when ``overlap_collection`` is on), the time inside env.step in this process (the
+collector process's is not counted), a full 20-cycle epoch extrapolated from it, and the ratio of
+that to the first setting's.
 
-    python benchmarks/train_speed.py [--task diagonal-fold] [--cycles 3] [--torch-threads 1]
+A setting is ``NAME`` or ``NAME:field=value,field=value`` (DDPGConfig overrides); names:
+  serial-fp32  the schedule as the authors ran it: float32, collection then learning, tests one at a time
+  defaults     today's DDPGConfig defaults
+
+    python benchmarks/train_speed.py [--task diagonal-fold] [--cycles 5]
+        [--settings serial-fp32 defaults "defaults:precision=fp32" "defaults:overlap_collection=false"]
+
+Run it on an otherwise idle machine: both cores are used by the overlapped settings.
 """
 
 from __future__ import annotations
 
 import argparse
 import time
+from typing import Any
 
 import gymnasium as gym
+import torch
 
 import dynacloth  # noqa: F401
-from dynacloth.agents.config import DDPGConfig
+from dynacloth.agents.config import DDPGConfig, parse_overrides
 from dynacloth.envs import task_entry
+from dynacloth.replay.episode import concatenate_episodes
 from dynacloth.training.train import build_trainer
+
+PRESETS: dict[str, dict[str, Any]] = {
+    "serial-fp32": {"precision": "fp32", "overlap_collection": False, "n_test_envs": 1},
+    "defaults": {},
+}
 
 
 class TimedEnv(gym.Wrapper):
@@ -34,42 +52,69 @@ class TimedEnv(gym.Wrapper):
         return out
 
 
+def parse_setting(text: str) -> dict[str, Any]:
+    name, _, overrides = text.partition(":")
+    if name not in PRESETS:
+        raise SystemExit(f"unknown setting {name!r}: choose from {sorted(PRESETS)}")
+    return {**PRESETS[name], **parse_overrides([o for o in overrides.split(",") if o])}
+
+
+def time_epoch(env_id: str, values: dict[str, Any], cycles: int) -> dict[str, float]:
+    config = DDPGConfig(method="ddpg-demo-her", n_cycles=cycles, **values)
+    torch.set_num_threads(config.torch_threads or torch.get_num_threads())
+    torch.manual_seed(config.seed)
+    envs = [TimedEnv(gym.make(env_id)) for _ in range(max(config.n_rollout_envs, config.n_test_envs))]
+    warm_up = build_trainer(config, envs, demos=None)
+    # Demo rows are sampled from a few exploring episodes: sampling costs the same as from real demos.
+    demos = [warm_up.collect(10_000 + i) for i in range(2)]
+    trainer = build_trainer(config, envs, demos=concatenate_episodes(demos))
+    trainer.collect(10_002)  # the agent's buffer needs an episode before the first batch
+    if config.overlap_collection:
+        trainer.start_collector().wait_ready()  # a one-off cost of a run, not of an epoch
+    for env in envs:
+        env.step_seconds = 0.0
+    row = trainer.run_epoch(0)
+    physics = sum(env.step_seconds for env in envs)
+    trainer.close()
+    for env in envs:
+        env.close()
+    per_cycle = (row["time/epoch_s"] - row["time/test_s"]) / cycles
+    return {
+        "precision": trainer.agent.precision,
+        "epoch": row["time/epoch_s"],
+        "collect": row["time/collect_s"],
+        "learn": row["time/learn_s"],
+        "test": row["time/test_s"],
+        "physics": physics,
+        "updates_per_s": cycles * config.n_batches / row["time/learn_s"],
+        "full_epoch": per_cycle * DDPGConfig.n_cycles + row["time/test_s"],
+    }
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
-    parser.add_argument("--task", default="diagonal-fold")
-    parser.add_argument("--cycles", type=int, default=3)
-    parser.add_argument("--torch-threads", type=int, default=1)
+    parser.add_argument("--task", default="diagonal-fold", help="task name or Gymnasium id")
+    parser.add_argument("--cycles", type=int, default=5, help="cycles of the shortened epoch")
+    parser.add_argument("--settings", nargs="+", default=["serial-fp32", "defaults"])
     args = parser.parse_args()
     task = task_entry(args.task)
-    config = DDPGConfig(method="ddpg-her", torch_threads=args.torch_threads)
-    import torch
-
-    torch.set_num_threads(args.torch_threads)
-    env = TimedEnv(gym.make(task.env_id))
-    trainer = build_trainer(config, [env], demos=None)
-    trainer.collect(0)  # warm-up: the buffer needs an episode before the first batch
-    env.step_seconds = 0.0
-    collect = learn = 0.0
-    for cycle in range(1, args.cycles + 1):
-        start = time.perf_counter()
-        trainer.collect(cycle)
-        middle = time.perf_counter()
-        trainer.learn()
-        collect += middle - start
-        learn += time.perf_counter() - middle
-    steps = args.cycles * task.horizon
-    updates = args.cycles * config.n_batches
-    total = collect + learn
-    print(f"{task.name}, {args.cycles} cycles, batch {config.batch_size}, torch threads {args.torch_threads}")
-    print(f"env steps/s while collecting: {steps / collect:8.1f}")
-    print(f"gradient updates/s:           {updates / learn:8.1f}")
-    print(f"env steps/s overall:          {steps / total:8.1f}")
-    print(
-        f"time share: physics {env.step_seconds / total:.0%}, other collection "
-        f"{(collect - env.step_seconds) / total:.0%}, learning {learn / total:.0%}"
+    print(f"{task.env_id}: {args.cycles} cycles + 10 test episodes per setting; times in seconds")
+    header = (
+        f"{'setting':44s} {'prec':>5s} {'epoch':>6s} {'collect':>7s} {'learn':>6s} {'test':>5s} "
+        f"{'physics':>7s} {'upd/s':>6s} {'20-cycle epoch':>14s} {'ratio':>6s}"
     )
+    print(header)
+    baseline = None
+    for text in args.settings:
+        t = time_epoch(task.env_id, parse_setting(text), args.cycles)
+        baseline = baseline or t["full_epoch"]
+        print(
+            f"{text:44s} {t['precision']:>5s} {t['epoch']:6.1f} {t['collect']:7.1f} {t['learn']:6.1f} "
+            f"{t['test']:5.1f} {t['physics']:7.1f} {t['updates_per_s']:6.1f} {t['full_epoch']:14.1f} "
+            f"{t['full_epoch'] / baseline:6.2f}"
+        )
 
 
 if __name__ == "__main__":

@@ -103,7 +103,9 @@ def record_demos(n_episodes: int, seed: int, noise: float = 0.1) -> EpisodeBatch
 
 
 def tiny_config(**overrides: Any) -> DDPGConfig:
-    """A DDPGConfig sized for PointReach: small networks and batches, short epochs (2 envs x 10 cycles)."""
+    """A DDPGConfig sized for PointReach: small networks and batches, short epochs (2 envs x 10 cycles).
+
+    Serial collection unless asked: a collector process costs seconds to start, more than such a run."""
     values: dict[str, Any] = {
         "method": "ddpg-her",
         "hidden_layers": 2,
@@ -117,6 +119,7 @@ def tiny_config(**overrides: Any) -> DDPGConfig:
         "n_rollout_envs": 2,
         "n_test_rollouts": 10,
         "torch_threads": 1,
+        "overlap_collection": False,
     }
     values.update(overrides)
     return DDPGConfig(**values)

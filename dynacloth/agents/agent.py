@@ -14,6 +14,7 @@ from dynacloth.agents import losses
 from dynacloth.agents.config import DDPGConfig
 from dynacloth.agents.networks import Actor, Critic
 from dynacloth.agents.normaliser import RunningNormaliser
+from dynacloth.agents.precision import network_autocast, resolve_precision
 from dynacloth.replay.her import TransitionBatch
 
 
@@ -46,6 +47,19 @@ def resolve_device(name: str) -> torch.device:
     return torch.device(name)
 
 
+def as_float_tensor(array: np.ndarray, device: torch.device) -> torch.Tensor:
+    return torch.as_tensor(np.asarray(array), dtype=torch.float32, device=device)
+
+
+def exploration_actions(action: np.ndarray, c: DDPGConfig, rng: np.random.Generator) -> np.ndarray:
+    """action + N(0, (noise_eps * max_u)²), clipped, replaced by a uniform one w.p. random_eps."""
+    action = action + c.noise_eps * c.max_u * rng.standard_normal(action.shape).astype(np.float32)
+    action = np.clip(action, -c.max_u, c.max_u)
+    random_action = rng.uniform(-c.max_u, c.max_u, size=action.shape).astype(np.float32)
+    use_random = rng.random(action.shape[0]) < c.random_eps
+    return np.where(use_random[:, None], random_action, action).astype(np.float32)
+
+
 class DDPGAgent:
     """Owns the networks, normalisers and optimisers; knows nothing of envs or replay storage."""
 
@@ -53,6 +67,8 @@ class DDPGAgent:
         self.config = config
         self.dims = dims
         self.device = resolve_device(config.device)
+        self.precision = resolve_precision(config.precision, self.device)
+        """The format the updates' matrix products ran in: ``bf16`` or ``fp32``."""
         sizes = (dims.obs, dims.goal, dims.action, config.hidden_layers, config.hidden_units, config.max_u)
         self.actor = Actor(*sizes).to(self.device)
         self.critic = Critic(*sizes).to(self.device)
@@ -68,7 +84,7 @@ class DDPGAgent:
         self.clip_return = 1.0 / (1.0 - config.gamma) if config.clip_return else math.inf
 
     def _tensor(self, array: np.ndarray) -> torch.Tensor:
-        return torch.as_tensor(np.asarray(array), dtype=torch.float32, device=self.device)
+        return as_float_tensor(array, self.device)
 
     def _inputs(self, obs: np.ndarray, goal: np.ndarray) -> tuple[torch.Tensor, torch.Tensor]:
         return self.obs_norm(self._tensor(obs)), self.goal_norm(self._tensor(goal))
@@ -80,13 +96,7 @@ class DDPGAgent:
 
     def explore(self, obs: np.ndarray, goal: np.ndarray, rng: np.random.Generator) -> np.ndarray:
         """Policy action + N(0, (noise_eps * max_u)²), clipped, replaced by a uniform one w.p. random_eps."""
-        c = self.config
-        action = self.act(obs, goal)
-        action = action + c.noise_eps * c.max_u * rng.standard_normal(action.shape).astype(np.float32)
-        action = np.clip(action, -c.max_u, c.max_u)
-        random_action = rng.uniform(-c.max_u, c.max_u, size=action.shape).astype(np.float32)
-        use_random = rng.random(action.shape[0]) < c.random_eps
-        return np.where(use_random[:, None], random_action, action).astype(np.float32)
+        return exploration_actions(self.act(obs, goal), self.config, rng)
 
     @torch.no_grad()
     def q_value(self, obs: np.ndarray, goal: np.ndarray, action: np.ndarray) -> np.ndarray:
@@ -98,27 +108,36 @@ class DDPGAgent:
         self.goal_norm.update(goal)
 
     def train_step(self, batch: TransitionBatch, n_demo: int) -> UpdateStats:
-        """One critic step then one actor step on batch, whose last n_demo rows are demonstrations."""
+        """One critic step then one actor step on batch, whose last n_demo rows are demonstrations.
+
+        Network outputs are cast to float32 as they leave the autocast region, so the TD target, the
+        losses and the Q-filter comparison are float32 whatever the precision."""
         c = self.config
         obs, goal = self._inputs(batch.obs, batch.goal)
         next_obs = self.obs_norm(self._tensor(batch.next_obs))
         action = self._tensor(batch.action)
+        autocast = network_autocast(self.precision, self.device)
 
-        with torch.no_grad():
-            next_q = self.critic_target(next_obs, goal, self.actor_target(next_obs, goal))
+        with torch.no_grad(), autocast:
+            next_q = self.critic_target(next_obs, goal, self.actor_target(next_obs, goal)).float()
         target = losses.td_target(self._tensor(batch.reward), next_q, c.gamma, self.clip_return)
-        critic_loss = losses.critic_loss(self.critic(obs, goal, action), target)
+        with autocast:
+            q = self.critic(obs, goal, action).float()
+        critic_loss = losses.critic_loss(q, target)
         self.critic_optimiser.zero_grad()
         critic_loss.backward()
         self.critic_optimiser.step()
 
         # The critic is frozen while the actor's loss flows through it.
         self.critic.requires_grad_(False)
-        pi = self.actor(obs, goal)
-        q_pi = self.critic(obs, goal, pi)
+        with autocast:
+            pi = self.actor(obs, goal).float()
+            q_pi = self.critic(obs, goal, pi).float()
+            if n_demo > 0:
+                demo = slice(len(batch.reward) - n_demo, None)
+                q_demo = self.critic(obs[demo], goal[demo], action[demo]).float()
         if n_demo > 0:
-            demo = slice(len(batch.reward) - n_demo, None)
-            passed = losses.q_filter_mask(self.critic(obs[demo], goal[demo], action[demo]), q_pi[demo])
+            passed = losses.q_filter_mask(q_demo, q_pi[demo])
             bc = losses.bc_loss(pi[demo], action[demo], passed if c.q_filter else torch.ones_like(passed))
         else:
             passed = bc = torch.zeros((), device=self.device)

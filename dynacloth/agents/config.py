@@ -14,6 +14,7 @@ import typing
 from dataclasses import dataclass
 from typing import Any
 
+from dynacloth.agents.precision import PRECISIONS
 from dynacloth.replay.her import future_probability
 
 METHODS: tuple[str, ...] = ("ddpg", "ddpg-her", "ddpg-demo", "ddpg-demo-her")
@@ -91,7 +92,22 @@ class DDPGConfig:
     """Training episodes collected side by side per cycle (the authors' rollout batch: 1)."""
     n_test_rollouts: int = 10
     """Noise-free test episodes at the end of each epoch; test success is read at their final step."""
-
+    n_test_envs: int = 2
+    """Test episodes played side by side, one thread each (MuJoCo steps without the GIL). Only the
+    end-of-epoch test is affected: what is learnt does not depend on it."""
+    overlap_collection: bool = True
+    """Play cycle c + 1's training episodes while cycle c's updates run, in a child process (on the
+    other core), with a copy of the policy (actor and normalisers) taken when cycle c's updates start.
+    So those episodes are played by a policy one cycle older than in the serial schedule (False), the
+    authors'. Deterministic either way: the copy is taken at a fixed point of the schedule, exploration
+    noise has its own generator, and episodes enter the replay buffer and the normalisers in cycle
+    order, after the updates they overlapped."""
+    precision: str = "auto"
+    """``auto``, ``bf16`` or ``fp32``: the format of the networks' matrix products in the updates.
+    ``bf16`` runs the forward and backward passes under bfloat16 autocast; weights, Adam state,
+    normalisers, TD targets, losses and the Q-filter comparison stay float32, and acting is float32.
+    ``auto`` is bf16 where the device computes it natively (AVX-512 BF16 or AMX on CPU), else fp32;
+    params.json records the one that ran."""
     device: str = "cpu"
     """``cpu``, ``cuda`` or ``auto`` (cuda when available). Small MLPs are usually fastest on cpu."""
     torch_threads: int | None = 1
@@ -218,6 +234,7 @@ def _require(condition: bool, field: str, rule: str, value: object) -> None:
 def _check_values(c: DDPGConfig) -> None:
     _require(c.method in METHODS, "method", f"one of {list(METHODS)}", c.method)
     _require(c.device in DEVICES, "device", f"one of {list(DEVICES)}", c.device)
+    _require(c.precision in PRECISIONS, "precision", f"one of {list(PRECISIONS)}", c.precision)
     _require(c.seed >= 0, "seed", "non-negative", c.seed)
     for name in (
         "hidden_layers",
@@ -229,6 +246,7 @@ def _check_values(c: DDPGConfig) -> None:
         "n_batches",
         "n_rollout_envs",
         "n_test_rollouts",
+        "n_test_envs",
     ):
         _require(getattr(c, name) >= 1, name, "at least 1", getattr(c, name))
     _require(c.n_epochs >= 0, "n_epochs", "non-negative", c.n_epochs)

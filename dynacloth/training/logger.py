@@ -22,10 +22,16 @@ PROGRESS_COLUMNS: tuple[str, ...] = (
     "losses/bc",
     "losses/q_filter_pass_rate",
     "time/epoch_s",
+    "time/collect_s",
+    "time/learn_s",
+    "time/test_s",
     "total/env_steps",
     "total/episodes",
 )
-"""progress.csv's header; every column but "epoch" is also a TensorBoard tag."""
+"""progress.csv's header; every column but "epoch" is also a TensorBoard tag. The time/ columns are wall
+seconds: the epoch's, then the busy time of collecting, learning and testing within it (collecting and
+learning overlap with DDPGConfig.overlap_collection). A run resumed from an older progress.csv keeps
+its rows, with the columns it lacked left empty."""
 
 
 def read_progress(path: Path) -> list[dict[str, float]]:

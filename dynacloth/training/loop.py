@@ -2,10 +2,11 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from collections.abc import Callable, Iterable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import gymnasium as gym
 import numpy as np
@@ -15,7 +16,10 @@ from dynacloth.agents.config import DDPGConfig
 from dynacloth.replay.buffer import EpisodeReplayBuffer
 from dynacloth.replay.episode import EpisodeBatch, concatenate_episodes
 from dynacloth.replay.her import RewardFn, TransitionBatch, concatenate_transitions, sample_her_transitions
+from dynacloth.training.collector import CollectorProcess, policy_arrays
 from dynacloth.training.rollout import TEST_STREAM, TRAIN_STREAM, episode_seed, run_episodes
+
+BUSY_PARTS = ("collect", "learn", "test")
 
 
 @dataclass
@@ -33,6 +37,29 @@ class Trainer:
     demo_buffer: EpisodeReplayBuffer | None
     rngs: dict[str, np.random.Generator]
     """Generators by use: action noise ("explore") and replay sampling ("sample")."""
+    collector: CollectorProcess | None = None
+    """The child process that plays training episodes with overlap_collection; started by the first
+    overlapped epoch, stopped by close()."""
+    busy_seconds: dict[str, float] = field(default_factory=lambda: dict.fromkeys(BUSY_PARTS, 0.0))
+    """Seconds spent so far this epoch collecting (playing and storing), learning and testing; with
+    overlap_collection, collecting and learning overlap, so their sum can exceed the epoch's time."""
+
+    def start_collector(self) -> CollectorProcess:
+        """The collector process, started on first use (its set-up then overlaps the first updates)."""
+        if self.collector is None:
+            spec = self.envs[0].spec
+            if spec is None:
+                raise ValueError("overlap_collection needs envs made by gym.make (they have a spec)")
+            # The registered env with its make-time kwargs; wrappers added after make are not remade.
+            spec = dataclasses.replace(spec, additional_wrappers=())
+            self.collector = CollectorProcess(spec, self.config, self.agent.dims)
+        return self.collector
+
+    def close(self) -> None:
+        """Stop the collector process, if one was started."""
+        if self.collector is not None:
+            self.collector.close()
+            self.collector = None
 
     def update_normalisers(self, episodes: EpisodeBatch) -> None:
         """Update obs/goal statistics from HER-relabelled transitions of episodes (as they are sampled)."""
@@ -40,22 +67,40 @@ class Trainer:
         batch = sample_her_transitions(episodes, n, self.config.future_p, self.reward_fn, self.rngs["sample"])
         self.agent.update_normalisers(batch.obs, batch.goal)
 
-    def collect(self, first_episode: int) -> EpisodeBatch:
-        """n_rollout_envs exploring episodes; those that did not diverge are stored in the replay buffer."""
-        seeds = [
-            episode_seed(self.config.seed, TRAIN_STREAM, first_episode + i)
-            for i in range(self.config.n_rollout_envs)
-        ]
+    def episode_seeds(self, first_episode: int) -> list[int]:
+        """Reset seeds of the training episodes first_episode, first_episode + 1, ... of one cycle."""
+        n = self.config.n_rollout_envs
+        return [episode_seed(self.config.seed, TRAIN_STREAM, first_episode + i) for i in range(n)]
+
+    def play(self, first_episode: int) -> tuple[EpisodeBatch, list[int]]:
+        """One cycle's exploring episodes of the current policy, and the indices of those that diverged."""
+        start = time.perf_counter()
         rng = self.rngs["explore"]
         diverged: list[int] = []
         episodes = run_episodes(
-            self.envs, lambda o, g: self.agent.explore(o, g, rng), seeds, self.horizon, diverged=diverged
+            self.envs,
+            lambda o, g: self.agent.explore(o, g, rng),
+            self.episode_seeds(first_episode),
+            self.horizon,
+            diverged=diverged,
         )
+        self.busy_seconds["collect"] += time.perf_counter() - start
+        return episodes, diverged
+
+    def store(self, episodes: EpisodeBatch, diverged: list[int]) -> None:
+        """Episodes that did not diverge go into the replay buffer and the normalisers."""
+        start = time.perf_counter()
         kept = [i for i in range(episodes.n_episodes) if i not in diverged]
         if kept:
             stored = EpisodeBatch(*(array[kept] for array in episodes))
             self.buffer.store(stored)
             self.update_normalisers(stored)
+        self.busy_seconds["collect"] += time.perf_counter() - start
+
+    def collect(self, first_episode: int) -> EpisodeBatch:
+        """play() with the current policy, then store(); returns every episode played."""
+        episodes, diverged = self.play(first_episode)
+        self.store(episodes, diverged)
         return episodes
 
     def sample_batch(self) -> tuple[TransitionBatch, int]:
@@ -69,17 +114,63 @@ class Trainer:
 
     def learn(self) -> list[UpdateStats]:
         """n_batches gradient steps, then one target-network move."""
+        start = time.perf_counter()
         stats = [self.agent.train_step(*self.sample_batch()) for _ in range(self.config.n_batches)]
         self.agent.update_targets()
+        self.busy_seconds["learn"] += time.perf_counter() - start
         return stats
 
     def test(self, first_episode: int) -> EpisodeBatch:
-        """n_test_rollouts noise-free episodes, in groups of at most len(envs)."""
+        """n_test_rollouts noise-free episodes, in groups of at most n_test_envs (and len(envs))."""
+        start = time.perf_counter()
         indices = range(first_episode, first_episode + self.config.n_test_rollouts)
         seeds = [episode_seed(self.config.seed, TEST_STREAM, i) for i in indices]
-        groups = [seeds[i : i + len(self.envs)] for i in range(0, len(seeds), len(self.envs))]
+        width = min(len(self.envs), self.config.n_test_envs)
+        groups = [seeds[i : i + width] for i in range(0, len(seeds), width)]
         batches = [run_episodes(self.envs, self.agent.act, group, self.horizon) for group in groups]
+        self.busy_seconds["test"] += time.perf_counter() - start
         return concatenate_episodes(batches)
+
+    def run_cycles(
+        self, epoch: int, on_cycle: Callable[[int], None] | None
+    ) -> tuple[list[np.ndarray], list[UpdateStats]]:
+        """The epoch's n_cycles of collecting and learning; (final success of each cycle's episodes,
+        every update's stats). With overlap_collection, cycle c + 1's episodes are played by the collector
+        process during cycle c's updates (see DDPGConfig.overlap_collection)."""
+        c = self.config
+
+        def first_episode(cycle: int) -> int:
+            return (epoch * c.n_cycles + cycle) * c.n_rollout_envs
+
+        train_success: list[np.ndarray] = []
+        stats: list[UpdateStats] = []
+        if not c.overlap_collection:
+            for cycle in range(c.n_cycles):
+                train_success.append(self.collect(first_episode(cycle)).is_success[:, -1])
+                stats += self.learn()
+                if on_cycle is not None:
+                    on_cycle(cycle)
+            return train_success, stats
+        collector = self.start_collector()
+        episodes = self.collect(first_episode(0))
+        for cycle in range(c.n_cycles):
+            train_success.append(episodes.is_success[:, -1])
+            overlapped = cycle + 1 < c.n_cycles
+            if overlapped:
+                # The copy of the policy is taken here, after cycle c's episodes were stored and
+                # before its updates: a fixed point of the schedule, whatever the timing.
+                seeds = self.episode_seeds(first_episode(cycle + 1))
+                state = self.rngs["explore"].bit_generator.state
+                collector.submit(policy_arrays(self.agent), seeds, state, self.horizon)
+            stats += self.learn()
+            if overlapped:
+                episodes, diverged, state, seconds = collector.result()
+                self.busy_seconds["collect"] += seconds
+                self.rngs["explore"].bit_generator.state = state
+                self.store(episodes, diverged)
+            if on_cycle is not None:
+                on_cycle(cycle)
+        return train_success, stats
 
     def run_epoch(self, epoch: int, on_cycle: Callable[[int], None] | None = None) -> dict[str, float]:
         """Epoch `epoch` (0-based) of the schedule; returns its progress.csv row.
@@ -88,14 +179,8 @@ class Trainer:
         the epoch's test episodes; it only observes (a progress bar), so it cannot change the results."""
         c = self.config
         start = time.perf_counter()
-        train_success: list[np.ndarray] = []
-        stats: list[UpdateStats] = []
-        for cycle in range(c.n_cycles):
-            episodes = self.collect((epoch * c.n_cycles + cycle) * c.n_rollout_envs)
-            train_success.append(episodes.is_success[:, -1])
-            stats += self.learn()
-            if on_cycle is not None:
-                on_cycle(cycle)
+        self.busy_seconds = dict.fromkeys(self.busy_seconds, 0.0)
+        train_success, stats = self.run_cycles(epoch, on_cycle)
         tested = self.test(epoch * c.n_test_rollouts)
         test_q = self.agent.q_value(
             tested.obs[:, :-1].reshape(-1, tested.obs.shape[-1]),
@@ -114,6 +199,9 @@ class Trainer:
             "losses/bc": _mean(s.bc_loss for s in stats),
             "losses/q_filter_pass_rate": _mean(s.q_filter_pass_rate for s in stats),
             "time/epoch_s": time.perf_counter() - start,
+            "time/collect_s": self.busy_seconds["collect"],
+            "time/learn_s": self.busy_seconds["learn"],
+            "time/test_s": self.busy_seconds["test"],
             "total/env_steps": episodes_done * self.horizon,
             "total/episodes": episodes_done,
         }

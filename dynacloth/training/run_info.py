@@ -19,8 +19,11 @@ from typing import Any
 from dynacloth.agents.config import DDPGConfig
 
 PARAMS_FILE = "params.json"
-RESUME_MAY_CHANGE = ("n_epochs", "device", "torch_threads")
+RESUME_MAY_CHANGE = ("n_epochs", "device", "torch_threads", "n_test_envs")
 """Config fields a resumed run may set differently from the run it continues."""
+
+FIELDS_ADDED_LATER = {"precision": "fp32", "overlap_collection": False, "n_test_envs": 1}
+"""Config fields that params.json files written before them lack, with the value such a run ran with."""
 
 
 @dataclass(frozen=True)
@@ -61,9 +64,11 @@ def write_params(
     env_kwargs: dict[str, Any],
     demos: DemosInfo | None,
     torch_num_threads: int,
+    precision: str,
 ) -> None:
     """A fresh run's params.json. ``demos`` keeps the source path it always held (None without a file);
-    ``demos_file`` and ``demo_episodes`` say what the run folder holds (None without demonstrations)."""
+    ``demos_file`` and ``demo_episodes`` say what the run folder holds (None without demonstrations);
+    ``precision`` is the one the updates ran in (config.precision resolved on this machine)."""
     params = {
         "config": config.to_dict(),
         "env_id": env_id,
@@ -73,15 +78,19 @@ def write_params(
         "demo_episodes": None if demos is None else demos.episodes,
         "started": _now(),
         "torch_num_threads": torch_num_threads,
+        "precision": precision,
         "versions": software_versions(),
         "resumes": [],
     }
     _write_json(run_dir / PARAMS_FILE, params)
 
 
-def record_resume(run_dir: Path, config: DDPGConfig, from_epoch: int, torch_num_threads: int) -> None:
+def record_resume(
+    run_dir: Path, config: DDPGConfig, from_epoch: int, torch_num_threads: int, precision: str
+) -> None:
     """Append to params.json's ``resumes``: when, from which epoch, and the settings that may differ
-    from the run's start (RESUME_MAY_CHANGE, the torch threads in use, the software versions)."""
+    from the run's start (RESUME_MAY_CHANGE, the torch threads and precision in use, the software
+    versions)."""
     params = read_params(run_dir)
     settings = config.to_dict()
     entry = {
@@ -89,6 +98,7 @@ def record_resume(run_dir: Path, config: DDPGConfig, from_epoch: int, torch_num_
         "from_epoch": from_epoch,
         **{name: settings[name] for name in RESUME_MAY_CHANGE},
         "torch_num_threads": torch_num_threads,
+        "precision": precision,
         "versions": software_versions(),
     }
     params["resumes"] = [*params.get("resumes", []), entry]

@@ -29,6 +29,7 @@ from dynacloth.training.loop import Trainer
 from dynacloth.training.progress import TrainingProgress
 from dynacloth.training.rollout import env_dims, env_horizon, make_reward_fn
 from dynacloth.training.run_info import (
+    FIELDS_ADDED_LATER,
     RESUME_MAY_CHANGE,
     DemosInfo,
     read_params,
@@ -93,15 +94,16 @@ def _train_locked(
     if config.torch_threads is not None:
         torch.set_num_threads(config.torch_threads)
     torch.manual_seed(config.seed)
-    envs = [gym.make(env_id, **env_kwargs) for _ in range(config.n_rollout_envs)]
+    envs = [gym.make(env_id, **env_kwargs) for _ in range(max(config.n_rollout_envs, config.n_test_envs))]
     logger: RunLogger | None = None
+    trainer: Trainer | None = None
     try:
         trainer = build_trainer(config, envs, demo_batch)
         if resuming:
             start, best = restore_checkpoint(run_dir, trainer.agent, trainer.buffer, trainer.rngs)
             truncate_progress(run_dir / PROGRESS_FILE, keep_epochs=start)
             if start < config.n_epochs:
-                record_resume(run_dir, config, start, torch.get_num_threads())
+                record_resume(run_dir, config, start, torch.get_num_threads(), trainer.agent.precision)
         else:
             start, best = 0, -math.inf
             truncate_progress(run_dir / PROGRESS_FILE, keep_epochs=0)
@@ -111,10 +113,20 @@ def _train_locked(
                 demos_info = DemosInfo(DEMOS_FILE, demo_batch.n_episodes, demos_source)
                 # Demonstrations shape the normaliser too, relabelled like everything else.
                 trainer.update_normalisers(demo_batch)
-            write_params(run_dir, config, env_id, env_kwargs, demos_info, torch.get_num_threads())
+            write_params(
+                run_dir,
+                config,
+                env_id,
+                env_kwargs,
+                demos_info,
+                torch.get_num_threads(),
+                trainer.agent.precision,
+            )
         logger = RunLogger(run_dir)
         best = _run_epochs(trainer, logger, run_dir, start, best, progress_bar)
     finally:
+        if trainer is not None:
+            trainer.close()
         for env in envs:
             env.close()
         if logger is not None:
@@ -191,7 +203,7 @@ def _check_resumable(run_dir: Path, config: DDPGConfig, env_id: str, env_kwargs:
     """Raise ValueError unless config and env match the run being resumed (params.json's ``config`` is
     the run's start, which no resume rewrites)."""
     params = read_params(run_dir)
-    stored = params["config"]
+    stored = {**FIELDS_ADDED_LATER, **params["config"]}
     changed = sorted(
         name
         for name, value in config.to_dict().items()

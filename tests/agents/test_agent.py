@@ -15,9 +15,9 @@ DIMS = EnvDims(obs=4, goal=2, action=3)
 
 
 def small_config(**overrides) -> DDPGConfig:
-    return DDPGConfig(
-        **{"hidden_layers": 2, "hidden_units": 16, "batch_size": 32, "demo_batch_size": 8, **overrides}
-    )
+    """Small networks in float32, so the loss formulas can be checked to float32 rounding."""
+    sizes = {"hidden_layers": 2, "hidden_units": 16, "batch_size": 32, "demo_batch_size": 8}
+    return DDPGConfig(**{**sizes, "precision": "fp32", **overrides})
 
 
 def random_batch(n: int, seed: int = 0) -> TransitionBatch:

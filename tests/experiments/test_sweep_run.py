@@ -171,7 +171,7 @@ def test_one_epoch_chunks_train_exactly_what_one_call_does(tmp_path):
 
     def rows(spec):
         return [
-            {k: v for k, v in row.items() if k != "time/epoch_s"}
+            {k: v for k, v in row.items() if not k.startswith("time/")}
             for row in read_progress(spec.run_dir / "progress.csv")
         ]
 

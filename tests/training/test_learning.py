@@ -16,7 +16,9 @@ def success_rates(tmp_path_factory):
     rates = {}
     for method in ("ddpg-her", "ddpg"):
         run_dir = tmp_path_factory.mktemp(method)
-        train(env_id, tiny_config(method=method, seed=0, n_epochs=BUDGET_EPOCHS), run_dir, progress_bar=False)
+        # The defaults' overlapped collection, as a user's run has it.
+        config = tiny_config(method=method, seed=0, n_epochs=BUDGET_EPOCHS, overlap_collection=True)
+        train(env_id, config, run_dir, progress_bar=False)
         rates[method] = evaluate(run_dir, episodes=100, policy="last").success_rate
     return rates
 

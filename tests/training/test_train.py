@@ -32,6 +32,7 @@ def test_a_run_directory_holds_everything(tmp_path, demos):
     # In-memory demonstrations are recorded as the run folder's copy and their count, not a repr.
     assert (params["demos"], params["demos_file"], params["demo_episodes"]) == (None, "demos.npz", 5)
     assert params["torch_num_threads"] == torch.get_num_threads() and params["resumes"] == []
+    assert params["precision"] in ("bf16", "fp32")  # what auto resolved to on this machine
 
     rows = read_progress(tmp_path / "progress.csv")
     assert rows == result.progress
@@ -63,20 +64,21 @@ def test_no_demo_method_logs_nan_bc_columns(tmp_path):
 
 
 def comparable(rows):
-    return [{k: v for k, v in row.items() if k != "time/epoch_s"} for row in rows]
+    return [{k: v for k, v in row.items() if not k.startswith("time/")} for row in rows]
 
 
-def test_resume_reproduces_an_uninterrupted_run(tmp_path, demos):
+@pytest.mark.parametrize("overlap", [True, False])
+def test_resume_reproduces_an_uninterrupted_run(tmp_path, demos, overlap):
     full = train(
         ENV_ID,
-        tiny_config(method="ddpg-demo-her", n_epochs=3),
+        tiny_config(method="ddpg-demo-her", n_epochs=3, overlap_collection=overlap),
         tmp_path / "full",
         demos=demos,
         progress_bar=False,
     )
     train(
         ENV_ID,
-        tiny_config(method="ddpg-demo-her", n_epochs=1),
+        tiny_config(method="ddpg-demo-her", n_epochs=1, overlap_collection=overlap),
         tmp_path / "split",
         demos=demos,
         progress_bar=False,
@@ -86,7 +88,7 @@ def test_resume_reproduces_an_uninterrupted_run(tmp_path, demos):
         handle.write("1," + ",".join(["0.5"] * (len(PROGRESS_COLUMNS) - 1)) + "\n")
     resumed = train(
         ENV_ID,
-        tiny_config(method="ddpg-demo-her", n_epochs=3),
+        tiny_config(method="ddpg-demo-her", n_epochs=3, overlap_collection=overlap),
         tmp_path / "split",
         resume=True,
         progress_bar=False,
@@ -121,7 +123,7 @@ def test_a_resume_keeps_params_json_and_records_itself(tmp_path, demos):
     assert params["config"]["torch_threads"] == 1 and params["config"]["n_epochs"] == 1
     [entry] = params["resumes"]
     assert entry["from_epoch"] == 1 and (entry["n_epochs"], entry["torch_threads"]) == (3, 2)
-    assert entry["torch_num_threads"] == 2 and set(entry) >= {"time", "device", "versions"}
+    assert entry["torch_num_threads"] == 2 and set(entry) >= {"time", "device", "versions", "precision"}
     # A resume that changes more than RESUME_MAY_CHANGE is still refused, against the run's start.
     changed = tiny_config(method="ddpg-demo", n_cycles=1, n_epochs=4, batch_size=64)
     with pytest.raises(ValueError, match=r"\['batch_size'\]"):

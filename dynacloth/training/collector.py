@@ -1,0 +1,150 @@
+"""Training episodes played in a child process, so that they run on one core while the learner updates on
+another (DDPGConfig.overlap_collection).
+
+A thread would share the interpreter with the learner: measured on DiagonalFold, an episode played by a
+torch policy on a thread beside the updates took 1.45x as long as alone, one played by a NumPy policy
+1.05x, so the two threads' torch calls contend. A process shares nothing but what it is sent.
+
+The child is stateless between requests: each request carries the policy (actor and normaliser
+weights), the episodes' reset seeds and the exploration generator's state, and each reply returns the
+generator's state after the episodes. So the parent keeps owning everything a checkpoint stores, and
+an episode played here is bit-identical to the same request played in the parent.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import time
+import traceback
+from multiprocessing.connection import Connection
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from dynacloth.agents.agent import DDPGAgent, EnvDims
+from dynacloth.agents.config import DDPGConfig
+from dynacloth.replay.episode import EpisodeBatch
+
+PolicyArrays = dict[str, dict[str, np.ndarray]]
+"""DDPGAgent.policy_state_dict() with every tensor as a NumPy array."""
+
+
+def policy_arrays(agent: DDPGAgent) -> PolicyArrays:
+    """The agent's acting weights as NumPy copies: cheap to send, and independent of later updates."""
+    return {
+        part: {name: tensor.detach().cpu().numpy().copy() for name, tensor in state.items()}
+        for part, state in agent.policy_state_dict().items()
+    }
+
+
+class CollectorProcess:
+    """A child process with its own envs, made from env_spec (the registered env with its make-time
+    kwargs, without wrappers added later), that plays exploring episodes on request.
+
+    One request is in flight at a time: submit(), then result()."""
+
+    def __init__(self, env_spec: gym.envs.registration.EnvSpec, config: DDPGConfig, dims: EnvDims) -> None:
+        context = multiprocessing.get_context("spawn")  # fork is unsafe with torch's and MuJoCo's state
+        self._connection, child = context.Pipe()
+        self._process = context.Process(
+            target=_serve,
+            args=(child, env_spec, config.to_dict(), tuple(dims)),
+            name="dynacloth-collector",
+            daemon=True,
+        )
+        self._process.start()
+        child.close()
+        self._pending = False
+        self._ready = False
+
+    def wait_ready(self) -> None:
+        """Block until the child has imported its modules and made its envs (seconds, once)."""
+        if not self._ready:
+            self._receive()  # the child's first message says it is set up (or why it is not)
+            self._ready = True
+
+    def _receive(self) -> Any:
+        try:
+            kind, payload = self._connection.recv()
+        except EOFError as error:
+            raise RuntimeError(f"the collector process died (exit code {self._process.exitcode})") from error
+        if kind == "error":
+            raise RuntimeError(f"the collector process failed:\n{payload}")
+        return payload
+
+    def submit(self, policy: PolicyArrays, seeds: list[int], rng_state: dict[str, Any], horizon: int) -> None:
+        if self._pending:
+            raise RuntimeError("the collector already has a request in flight")
+        self._connection.send((policy, [int(s) for s in seeds], rng_state, horizon))
+        self._pending = True
+
+    def result(self) -> tuple[EpisodeBatch, list[int], dict[str, Any], float]:
+        """(episodes, indices of those that diverged, the exploration generator's state after them, the
+        seconds the child spent playing them)."""
+        if not self._pending:
+            raise RuntimeError("the collector has no request in flight")
+        self._pending = False
+        self.wait_ready()
+        arrays, diverged, rng_state, seconds = self._receive()
+        return EpisodeBatch(*arrays), diverged, rng_state, seconds
+
+    def close(self) -> None:
+        if self._process.is_alive():
+            try:
+                self._connection.send(None)
+            except (BrokenPipeError, EOFError, OSError):
+                pass
+            self._process.join(timeout=10)
+        if self._process.is_alive():
+            self._process.terminate()
+            self._process.join()
+        self._connection.close()
+
+
+def _serve(
+    connection: Connection, env_spec: gym.envs.registration.EnvSpec, config: dict[str, Any], dims: tuple
+) -> None:
+    """The child's loop: one reply per request until it receives None or the parent goes away."""
+    import torch
+
+    from dynacloth.training.rollout import run_episodes
+
+    try:
+        agent_config = DDPGConfig.from_dict(config)
+        torch.set_num_threads(1)
+        agent = DDPGAgent(agent_config, EnvDims(*dims))
+        envs = [gym.make(env_spec) for _ in range(agent_config.n_rollout_envs)]
+        setup_error = None
+    except Exception:  # noqa: BLE001 - every request is answered with it, so the parent raises it
+        envs, setup_error = [], traceback.format_exc()
+    rng = np.random.default_rng()  # its state is replaced by each request's
+    connection.send(("ready", None) if setup_error is None else ("error", setup_error))
+    try:
+        while True:
+            try:
+                request = connection.recv()
+            except EOFError:
+                return
+            if request is None:
+                return
+            if setup_error is not None:
+                continue  # the parent has been told, and raises on reading it
+            try:
+                start = time.perf_counter()
+                policy, seeds, rng_state, horizon = request
+                agent.load_policy_state_dict(
+                    {part: {k: torch.from_numpy(v) for k, v in s.items()} for part, s in policy.items()}
+                )
+                rng.bit_generator.state = rng_state
+                diverged: list[int] = []
+                episodes = run_episodes(
+                    envs, lambda o, g: agent.explore(o, g, rng), seeds, horizon, diverged=diverged
+                )
+                seconds = time.perf_counter() - start
+                connection.send(("ok", (tuple(episodes), diverged, rng.bit_generator.state, seconds)))
+            except Exception:  # noqa: BLE001 - the parent re-raises it with this traceback
+                connection.send(("error", traceback.format_exc()))
+    finally:
+        for env in envs:
+            env.close()

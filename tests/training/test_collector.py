@@ -1,0 +1,60 @@
+"""The collector process plays exactly the episodes the trainer would play itself, and reports its errors."""
+
+import dataclasses
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+from dynacloth.training.collector import CollectorProcess, policy_arrays
+from dynacloth.training.train import build_trainer
+from tests.toy_goal_env import HORIZON, register_toy_env, tiny_config
+
+
+@pytest.fixture
+def trainer():
+    config = tiny_config(method="ddpg-her", n_rollout_envs=2, overlap_collection=True)
+    envs = [gym.make(register_toy_env()) for _ in range(2)]
+    built = build_trainer(config, envs, demos=None)
+    built.collect(0)
+    built.learn()  # a policy that is not the initial one
+    yield built
+    built.close()
+    for env in envs:
+        env.close()
+
+
+def test_the_collector_plays_the_episodes_the_trainer_would(trainer):
+    collector = trainer.start_collector()
+    state = trainer.rngs["explore"].bit_generator.state
+    collector.submit(policy_arrays(trainer.agent), trainer.episode_seeds(7), state, HORIZON)
+    remote, remote_diverged, remote_state, seconds = collector.result()
+
+    local, local_diverged = trainer.play(7)  # from the same generator state, in this process
+
+    for name, array in local._asdict().items():
+        assert np.array_equal(array, getattr(remote, name)), name
+    assert remote_diverged == local_diverged == []
+    assert remote_state == trainer.rngs["explore"].bit_generator.state
+    assert seconds > 0
+
+
+def test_an_error_in_an_episode_is_raised_with_its_traceback(trainer):
+    collector = trainer.start_collector()
+    state = trainer.rngs["explore"].bit_generator.state
+    # Asking for longer episodes than the env's time limit makes run_episodes raise in the child.
+    collector.submit(policy_arrays(trainer.agent), [1, 2], state, HORIZON + 5)
+    with pytest.raises(RuntimeError, match="collector process failed(.|\n)*episode ended at step 20"):
+        collector.result()
+    # The child survives a failed request and serves the next one.
+    collector.submit(policy_arrays(trainer.agent), [1, 2], state, HORIZON)
+    assert collector.result()[0].n_episodes == 2
+
+
+def test_an_env_that_cannot_be_made_is_reported_and_close_stops_the_process(trainer):
+    spec = dataclasses.replace(gym.spec(register_toy_env()), entry_point="no_such_module:NoSuchEnv")
+    collector = CollectorProcess(spec, trainer.config, trainer.agent.dims)
+    with pytest.raises(RuntimeError, match="collector process failed(.|\n)*no_such_module"):
+        collector.wait_ready()
+    collector.close()
+    assert not collector._process.is_alive()
