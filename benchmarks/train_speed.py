@@ -8,7 +8,8 @@ collector process's is not counted), a full 20-cycle epoch extrapolated from it,
 that to the first setting's.
 
 A setting is ``NAME`` or ``NAME:field=value,field=value`` (DDPGConfig overrides); names:
-  serial-fp32  the schedule as the authors ran it: float32, collection then learning, tests one at a time
+  serial-fp32  the settings before overlap, bf16 and fused Adam (run_info.FIELDS_ADDED_LATER): float32,
+               collection then learning, tests one at a time, as the authors ran it
   defaults     today's DDPGConfig defaults
 
     python benchmarks/train_speed.py [--task diagonal-fold] [--cycles 5]
@@ -30,10 +31,11 @@ import dynacloth  # noqa: F401
 from dynacloth.agents.config import DDPGConfig, parse_overrides
 from dynacloth.envs import task_entry
 from dynacloth.replay.episode import concatenate_episodes
+from dynacloth.training.run_info import FIELDS_ADDED_LATER
 from dynacloth.training.train import build_trainer
 
 PRESETS: dict[str, dict[str, Any]] = {
-    "serial-fp32": {"precision": "fp32", "overlap_collection": False, "n_test_envs": 1},
+    "serial-fp32": dict(FIELDS_ADDED_LATER),
     "defaults": {},
 }
 

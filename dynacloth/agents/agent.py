@@ -79,8 +79,9 @@ class DDPGAgent:
         norm = (config.norm_eps, config.norm_clip, config.clip_obs)
         self.obs_norm = RunningNormaliser(dims.obs, *norm).to(self.device)
         self.goal_norm = RunningNormaliser(dims.goal, *norm).to(self.device)
-        self.actor_optimiser = torch.optim.Adam(self.actor.parameters(), lr=config.actor_lr)
-        self.critic_optimiser = torch.optim.Adam(self.critic.parameters(), lr=config.critic_lr)
+        fused = {"fused": True} if config.fused_adam else {}
+        self.actor_optimiser = torch.optim.Adam(self.actor.parameters(), lr=config.actor_lr, **fused)
+        self.critic_optimiser = torch.optim.Adam(self.critic.parameters(), lr=config.critic_lr, **fused)
         self.clip_return = 1.0 / (1.0 - config.gamma) if config.clip_return else math.inf
 
     def _tensor(self, array: np.ndarray) -> torch.Tensor:

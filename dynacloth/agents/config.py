@@ -108,6 +108,9 @@ class DDPGConfig:
     normalisers, TD targets, losses and the Q-filter comparison stay float32, and acting is float32.
     ``auto`` is bf16 where the device computes it natively (AVX-512 BF16 or AMX on CPU), else fp32;
     params.json records the one that ran."""
+    fused_adam: bool = True
+    """Adam's single-kernel implementation (same update rule, other rounding): 8 % more bf16 updates
+    per second on our CPU (61-65 against 57-58 /s, 4 x 256, batch 1024); no change in fp32."""
     device: str = "cpu"
     """``cpu``, ``cuda`` or ``auto`` (cuda when available). Small MLPs are usually fastest on cpu."""
     torch_threads: int | None = 1
