@@ -114,12 +114,13 @@ class DDPGConfig:
     device: str = "cpu"
     """``cpu``, ``cuda`` or ``auto`` (cuda when available). Small MLPs are usually fastest on cpu."""
     torch_threads: int | None = 1
-    """torch.set_num_threads(value) before training (None: leave torch's default). 1 by default, for
-    runs that share cores (sweeps, several runs at once): on a 2-core machine shared with another run,
-    2 threads made a 4 x 256 update 16x slower (1.0 s vs 63 ms). On an otherwise idle 2-core machine,
-    2 threads double the update rate (15.7 -> 31.0 updates/s, benchmarks/train_speed.py), because
-    env stepping and updates take turns. On our machines 1 and 2 threads gave bit-identical weights;
-    other CPUs or BLAS builds may not, so compare runs at one thread count."""
+    """torch.set_num_threads(value) before training (None: leave torch's default). With
+    overlap_collection, one learner thread and the collector process keep two cores busy; more learner
+    threads oversubscribe them. Threads that outnumber the free cores spin in OpenMP and fall off a
+    cliff: beside two other single-threaded processes on a 2-core machine, a serial fp32 epoch with
+    2 threads took 7.8x as long as with 1 (838 s against 107 s, benchmarks/train_speed.py), while the
+    overlapped defaults took 54 s (47.5 s on the idle machine). 1 and 2 threads gave bit-identical
+    weights on our machines; other CPUs or BLAS builds may not, so compare runs at one thread count."""
 
     def __post_init__(self) -> None:
         _check_types(self)

@@ -1,0 +1,62 @@
+"""Copy the small files of finished training runs into a folder that is committed (results/).
+
+A run folder holds checkpoints and TensorBoard logs that are large and machine-bound; what a figure
+needs is its params.json, progress.csv and best policy. This copies those (and last_policy.pt with
+--last) for every run folder under SOURCE, keeping the folder layout relative to SOURCE, so that
+`dynacloth evaluate`, `plot`, `aggregate` and `report` work on DEST from a fresh clone.
+
+    python scripts/keep_runs.py runs/speed results/diagonal-fold-v1 [--last]
+
+Only runs that have finished an epoch (they hold progress.csv and best_policy.pt) are copied; each
+file is written through a temporary name, so an interrupted copy leaves no half-written file.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import shutil
+from pathlib import Path
+
+KEPT = ("params.json", "progress.csv", "best_policy.pt")
+
+
+def run_folders(source: Path) -> list[Path]:
+    """Folders under source (source included) that hold a run's params.json."""
+    return sorted(path.parent for path in source.rglob("params.json"))
+
+
+def keep(run: Path, source: Path, dest: Path, names: tuple[str, ...]) -> Path | None:
+    if not all((run / name).is_file() for name in ("progress.csv", "best_policy.pt")):
+        return None
+    target = dest / run.relative_to(source)
+    target.mkdir(parents=True, exist_ok=True)
+    for name in names:
+        if (run / name).is_file():
+            temporary = target / (name + ".tmp")
+            shutil.copyfile(run / name, temporary)
+            os.replace(temporary, target / name)
+    return target
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument("source", type=Path)
+    parser.add_argument("dest", type=Path)
+    parser.add_argument("--last", action="store_true", help="also copy last_policy.pt")
+    args = parser.parse_args()
+    if not args.source.is_dir():
+        raise SystemExit(f"keep_runs: no such folder: {args.source}")
+    names = KEPT + (("last_policy.pt",) if args.last else ())
+    runs = run_folders(args.source)
+    if not runs:
+        raise SystemExit(f"keep_runs: no run folders (with params.json) under {args.source}")
+    for run in runs:
+        target = keep(run, args.source, args.dest, names)
+        print(f"{run} -> {target}" if target else f"{run}: skipped (no finished epoch)")
+
+
+if __name__ == "__main__":
+    main()

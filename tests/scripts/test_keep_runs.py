@@ -1,0 +1,38 @@
+"""scripts/keep_runs.py keeps what a figure needs, and the kept copy evaluates like the run."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+from dynacloth.training.evaluate import evaluate
+from dynacloth.training.train import train
+from tests.toy_goal_env import register_toy_env, tiny_config
+
+SCRIPT = Path(__file__).parents[2] / "scripts" / "keep_runs.py"
+
+
+def test_kept_runs_keep_their_layout_and_evaluate_from_the_copy(tmp_path):
+    runs = tmp_path / "runs"
+    train(register_toy_env(), tiny_config(n_epochs=1), runs / "sweep" / "seed-0", progress_bar=False)
+    (runs / "unfinished").mkdir()
+    (runs / "unfinished" / "params.json").write_text("{}")
+
+    done = subprocess.run(
+        [sys.executable, str(SCRIPT), str(runs), str(tmp_path / "results")], capture_output=True, text=True
+    )
+
+    assert done.returncode == 0, done.stderr
+    assert "unfinished: skipped" in done.stdout
+    kept = tmp_path / "results" / "sweep" / "seed-0"
+    assert sorted(path.name for path in kept.iterdir()) == ["best_policy.pt", "params.json", "progress.csv"]
+    assert not (tmp_path / "results" / "unfinished").exists()
+    original = evaluate(runs / "sweep" / "seed-0", episodes=10)
+    copy = evaluate(kept, episodes=10)
+    assert copy.success_rate == original.success_rate
+
+
+def test_a_missing_source_is_a_clear_error(tmp_path):
+    done = subprocess.run(
+        [sys.executable, str(SCRIPT), str(tmp_path / "nope"), str(tmp_path)], capture_output=True, text=True
+    )
+    assert done.returncode != 0 and "no such folder" in done.stderr
