@@ -9,7 +9,7 @@ from collections.abc import Callable, Sequence
 from dynacloth.demos.commands import add_rollout_parser
 from dynacloth.demos.dataset_commands import add_demos_parser
 from dynacloth.experiments.commands import add_plot_parser, add_report_parser, add_table1_parser
-from dynacloth.experiments.sweep_commands import add_aggregate_parser, add_sweep_parser
+from dynacloth.experiments.sweep.commands import add_aggregate_parser, add_sweep_parser
 
 ParserHook = Callable[[argparse._SubParsersAction], None]
 

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from dynacloth.experiments.sweep_status import read_status
+from dynacloth.experiments.sweep.status import read_status
 from dynacloth.training.logger import PROGRESS_FILE, read_progress
 from dynacloth.training.run_info import current_config
 

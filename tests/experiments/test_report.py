@@ -77,7 +77,7 @@ def test_runs_stopped_before_their_planned_epochs_are_flagged(tmp_path) -> None:
 
 def test_a_sweep_run_stopped_by_its_budget_counts_as_unfinished(tmp_path) -> None:
     from dynacloth.experiments.curves import read_run
-    from dynacloth.experiments.sweep_status import STOPPED_BY_BUDGET, RunStatus, write_status
+    from dynacloth.experiments.sweep.status import STOPPED_BY_BUDGET, RunStatus, write_status
 
     run = fake_run(tmp_path / "run", DIAG, "ddpg-her", 0, [0.0, 0.2])  # params.json says n_epochs = 2
     assert read_run(run).finished

@@ -6,8 +6,8 @@ from pathlib import Path
 
 import pytest
 
-from dynacloth.experiments.sweep import expand_sweep
-from dynacloth.experiments.sweep_config import load_sweep
+from dynacloth.experiments.sweep.config import load_sweep
+from dynacloth.experiments.sweep.plan import expand_sweep
 from tests.experiments.sweep_files import write_sweep
 from tests.toy_goal_env import ENV_ID
 

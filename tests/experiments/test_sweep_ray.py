@@ -6,10 +6,10 @@ import json
 
 import pytest
 
-from dynacloth.experiments.sweep import expand_sweep
-from dynacloth.experiments.sweep_config import load_sweep
-from dynacloth.experiments.sweep_engine import run_sweep
-from dynacloth.experiments.sweep_status import read_status
+from dynacloth.experiments.sweep.config import load_sweep
+from dynacloth.experiments.sweep.engine import run_sweep
+from dynacloth.experiments.sweep.plan import expand_sweep
+from dynacloth.experiments.sweep.status import read_status
 from dynacloth.training.logger import read_progress
 from tests.experiments.sweep_files import write_sweep
 from tests.toy_goal_env import ENV_ID

@@ -8,14 +8,14 @@ from pathlib import Path
 
 import pytest
 
-import dynacloth.experiments.sweep_engine as sweep_engine
+import dynacloth.experiments.sweep.engine as sweep_engine
 import dynacloth.training.train as train_module
 from dynacloth.cli import main
-from dynacloth.experiments.sweep import expand_sweep
-from dynacloth.experiments.sweep_config import load_sweep
-from dynacloth.experiments.sweep_engine import run_sweep
-from dynacloth.experiments.sweep_run import run_one
-from dynacloth.experiments.sweep_status import read_status
+from dynacloth.experiments.sweep.config import load_sweep
+from dynacloth.experiments.sweep.engine import run_sweep
+from dynacloth.experiments.sweep.plan import expand_sweep
+from dynacloth.experiments.sweep.run import run_one
+from dynacloth.experiments.sweep.status import read_status
 from dynacloth.replay.demos import save_demos
 from dynacloth.training.logger import read_progress
 from dynacloth.training.run_info import current_config

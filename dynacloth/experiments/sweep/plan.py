@@ -12,7 +12,7 @@ from pathlib import Path
 from typing import Any
 
 from dynacloth.agents.config import DDPGConfig
-from dynacloth.experiments.sweep_config import SweepConfig
+from dynacloth.experiments.sweep.config import SweepConfig
 from dynacloth.training.commands import resolve_env_id
 
 

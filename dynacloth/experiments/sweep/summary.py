@@ -9,7 +9,7 @@ from pathlib import Path
 from typing import Any
 
 from dynacloth.experiments.files import write_text_atomically
-from dynacloth.experiments.sweep_status import RunStatus
+from dynacloth.experiments.sweep.status import RunStatus
 
 SUMMARY_FILE = "sweep_summary.json"
 

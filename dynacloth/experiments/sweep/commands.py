@@ -51,10 +51,10 @@ def add_sweep_parser(subparsers: Any) -> argparse.ArgumentParser:
 
 
 def run_sweep_command(args: argparse.Namespace) -> int:
-    from dynacloth.experiments.sweep import expand_sweep
-    from dynacloth.experiments.sweep_config import load_sweep
-    from dynacloth.experiments.sweep_engine import choose_engine, run_sweep
-    from dynacloth.experiments.sweep_summary import summary_table, write_summary
+    from dynacloth.experiments.sweep.config import load_sweep
+    from dynacloth.experiments.sweep.engine import choose_engine, run_sweep
+    from dynacloth.experiments.sweep.plan import expand_sweep
+    from dynacloth.experiments.sweep.summary import summary_table, write_summary
 
     sweep = load_sweep(args.sweep_file)
     # The sweep file's `register` modules import from the current directory, as under `python -m` and
@@ -102,8 +102,8 @@ def run_sweep_command(args: argparse.Namespace) -> int:
 
 def plan_table(specs: list) -> str:
     """Markdown: every run with its env, what it asks a scheduler for, and how far it already is."""
-    from dynacloth.experiments.sweep_run import is_finished
-    from dynacloth.experiments.sweep_status import read_status
+    from dynacloth.experiments.sweep.run import is_finished
+    from dynacloth.experiments.sweep.status import read_status
 
     lines = ["| run | env | env kwargs | cpus | gpus | state |", "|---|---|---|---|---|---|"]
     for spec in specs:

@@ -15,9 +15,9 @@ from dataclasses import replace
 
 from tqdm import tqdm
 
-from dynacloth.experiments.sweep import RunSpec
-from dynacloth.experiments.sweep_run import is_finished, run_one
-from dynacloth.experiments.sweep_status import FAILED, RunStatus, read_status, write_status
+from dynacloth.experiments.sweep.plan import RunSpec
+from dynacloth.experiments.sweep.run import is_finished, run_one
+from dynacloth.experiments.sweep.status import FAILED, RunStatus, read_status, write_status
 
 ENGINES: tuple[str, ...] = ("ray", "local")
 

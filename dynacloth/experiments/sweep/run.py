@@ -16,8 +16,8 @@ import traceback
 from collections.abc import Callable
 from pathlib import Path
 
-from dynacloth.experiments.sweep import RunSpec
-from dynacloth.experiments.sweep_status import (
+from dynacloth.experiments.sweep.plan import RunSpec
+from dynacloth.experiments.sweep.status import (
     FAILED,
     FINISHED,
     RUNNING,
