@@ -144,7 +144,7 @@ class Trainer:
 
         train_success: list[np.ndarray] = []
         stats: list[UpdateStats] = []
-        if not c.overlap_collection:
+        if not c.overlap_collection or c.n_cycles == 1:  # one cycle has nothing to overlap
             for cycle in range(c.n_cycles):
                 train_success.append(self.collect(first_episode(cycle)).is_success[:, -1])
                 stats += self.learn()
