@@ -76,7 +76,10 @@ def test_without_observed_points_the_env_gets_no_such_kwarg(tmp_path):
 def test_scheduler_needs_come_from_the_config(tmp_path):
     path = write_sweep(tmp_path, tables={"set": {"n_rollout_envs": 3, "device": "cuda"}})
     [spec] = expand_sweep(load_sweep(path), tmp_path)
-    assert (spec.num_cpus, spec.num_gpus) == (3, 1)
+    assert (spec.num_cpus, spec.num_gpus) == (4, 1)  # 3 envs in the collector process, 1 learner
+    path = write_sweep(tmp_path, tables={"set": {"n_rollout_envs": 3, "overlap_collection": False}})
+    [spec] = expand_sweep(load_sweep(path), tmp_path)
+    assert (spec.num_cpus, spec.num_gpus) == (3, 0)
 
 
 @pytest.mark.parametrize(
