@@ -49,5 +49,6 @@ def test_a_tiny_sweep_runs_as_ray_tasks_and_a_failure_stays_in_its_run(tmp_path,
 
 def test_a_run_needing_more_cpus_than_the_local_ray_has_is_refused(tmp_path, local_ray):
     path = write_sweep(tmp_path, tables={"set": {"n_rollout_envs": 3}})
-    with pytest.raises(ValueError, match="needs 3 CPUs .* but Ray has 2"):
+    # 3 envs in the collector process and the learner beside them.
+    with pytest.raises(ValueError, match="needs 4 CPUs .* but Ray has 2"):
         run_sweep(expand_sweep(load_sweep(path), tmp_path), "ray", progress_bar=False)
