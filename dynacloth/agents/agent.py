@@ -47,19 +47,6 @@ def resolve_device(name: str) -> torch.device:
     return torch.device(name)
 
 
-def as_float_tensor(array: np.ndarray, device: torch.device) -> torch.Tensor:
-    return torch.as_tensor(np.asarray(array), dtype=torch.float32, device=device)
-
-
-def exploration_actions(action: np.ndarray, c: DDPGConfig, rng: np.random.Generator) -> np.ndarray:
-    """action + N(0, (noise_eps * max_u)²), clipped, replaced by a uniform one w.p. random_eps."""
-    action = action + c.noise_eps * c.max_u * rng.standard_normal(action.shape).astype(np.float32)
-    action = np.clip(action, -c.max_u, c.max_u)
-    random_action = rng.uniform(-c.max_u, c.max_u, size=action.shape).astype(np.float32)
-    use_random = rng.random(action.shape[0]) < c.random_eps
-    return np.where(use_random[:, None], random_action, action).astype(np.float32)
-
-
 class DDPGAgent:
     """Owns the networks, normalisers and optimisers; knows nothing of envs or replay storage."""
 
@@ -85,7 +72,7 @@ class DDPGAgent:
         self.clip_return = 1.0 / (1.0 - config.gamma) if config.clip_return else math.inf
 
     def _tensor(self, array: np.ndarray) -> torch.Tensor:
-        return as_float_tensor(array, self.device)
+        return torch.as_tensor(np.asarray(array), dtype=torch.float32, device=self.device)
 
     def _inputs(self, obs: np.ndarray, goal: np.ndarray) -> tuple[torch.Tensor, torch.Tensor]:
         return self.obs_norm(self._tensor(obs)), self.goal_norm(self._tensor(goal))
@@ -97,7 +84,13 @@ class DDPGAgent:
 
     def explore(self, obs: np.ndarray, goal: np.ndarray, rng: np.random.Generator) -> np.ndarray:
         """Policy action + N(0, (noise_eps * max_u)²), clipped, replaced by a uniform one w.p. random_eps."""
-        return exploration_actions(self.act(obs, goal), self.config, rng)
+        c = self.config
+        action = self.act(obs, goal)
+        action = action + c.noise_eps * c.max_u * rng.standard_normal(action.shape).astype(np.float32)
+        action = np.clip(action, -c.max_u, c.max_u)
+        random_action = rng.uniform(-c.max_u, c.max_u, size=action.shape).astype(np.float32)
+        use_random = rng.random(action.shape[0]) < c.random_eps
+        return np.where(use_random[:, None], random_action, action).astype(np.float32)
 
     @torch.no_grad()
     def q_value(self, obs: np.ndarray, goal: np.ndarray, action: np.ndarray) -> np.ndarray:
