@@ -74,6 +74,9 @@ def add_evaluate_parser(subparsers: Any) -> argparse.ArgumentParser:
     )
     parser.add_argument("--policy", choices=("best", "last"), default="best")
     parser.add_argument("--seed", type=int, default=None, help="evaluation seed (default: the run's)")
+    parser.add_argument(
+        "--envs", type=int, default=2, help="episodes played side by side, one thread each (default 2)"
+    )
     parser.set_defaults(func=run_evaluate)
     return parser
 
@@ -181,6 +184,7 @@ def run_evaluate(args: argparse.Namespace) -> int:
             video_episodes=args.video_episodes,
             seed=args.seed,
             frame_every=args.frame_every,
+            n_envs=args.envs,
         )
     except (ValueError, FileNotFoundError) as error:
         print(f"dynacloth evaluate: error: {error}", file=sys.stderr)

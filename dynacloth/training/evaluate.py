@@ -52,12 +52,15 @@ def evaluate(
     video_episodes: int = 3,
     seed: int | None = None,
     frame_every: int = VIDEO_FRAME_EVERY,
+    n_envs: int = 2,
 ) -> EvalResult:
     """Run `episodes` noise-free episodes of run_dir's best (falling back to last) or last policy.
 
     Reset seeds come from a stream of their own, so these episodes differ from training and test ones;
     seed defaults to the run's seed. With video_path, the first video_episodes episodes are recorded,
     a frame every frame_every steps, at video_fps(env, frame_every): the video plays in real time.
+    The other episodes are played n_envs at a time, one thread an env (as the training loop's test
+    episodes are); episode k is reset with the same seed whatever n_envs is.
     """
     run_dir = Path(run_dir)
     if not run_dir.is_dir():
@@ -66,28 +69,31 @@ def evaluate(
         raise ValueError(f"episodes must be at least 1, got {episodes}")
     if frame_every < 1:
         raise ValueError(f"frame_every: must be >= 1 step, got {frame_every}")
+    if n_envs < 1:
+        raise ValueError(f"n_envs must be at least 1, got {n_envs}")
     policy_file = _policy_file(run_dir, policy)
     params = read_params(run_dir)
     agent, _ = load_policy(policy_file)
     seed = agent.config.seed if seed is None else seed
     env, frames = _make_env(params["env_id"], params["env_kwargs"], video_path is not None)
+    recorded = min(video_episodes, episodes) if frames is not None else 0
+    extra = min(n_envs, episodes) - 1
+    envs = [env] + [gym.make(params["env_id"], **params["env_kwargs"]) for _ in range(extra)]
     try:
         horizon = env_horizon(env)
+        seeds = [episode_seed(seed, EVAL_STREAM, index) for index in range(episodes)]
+        # Recorded episodes are played alone on the rendering env; the rest n_envs at a time.
+        groups = [seeds[i : i + 1] for i in range(recorded)]
+        groups += [seeds[i : i + len(envs)] for i in range(recorded, episodes, len(envs))]
         successes = 0
-        for index in range(episodes):
-            recording = frames if index < video_episodes else None
-            batch = run_episodes(
-                [env],
-                agent.act,
-                [episode_seed(seed, EVAL_STREAM, index)],
-                horizon,
-                recording,
-                frame_every=frame_every,
-            )
-            successes += int(batch.is_success[0, -1])
+        for index, group in enumerate(groups):
+            recording = frames if index < recorded else None
+            batch = run_episodes(envs, agent.act, group, horizon, recording, frame_every=frame_every)
+            successes += int(batch.is_success[:, -1].sum())
         fps = video_fps(env, frame_every)
     finally:
-        env.close()
+        for each in envs:
+            each.close()
     written = _write_video(Path(video_path), frames, fps) if video_path is not None and frames else None
     low, high = wilson_interval(successes, episodes)
     return EvalResult(successes / episodes, low, high, episodes, policy_file, written)

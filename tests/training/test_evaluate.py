@@ -102,3 +102,13 @@ def test_bad_requests(tmp_path, run_dir):
         evaluate(run_dir, episodes=0)
     with pytest.raises(ValueError, match="policy"):
         evaluate(run_dir, episodes=5, policy="worst")
+
+
+def test_episodes_side_by_side_score_as_one_at_a_time(run_dir, tmp_path):
+    alone = evaluate(run_dir, episodes=9, n_envs=1)
+    assert evaluate(run_dir, episodes=9, n_envs=4) == alone
+    # A recorded episode is played alone on the rendering env, the rest side by side.
+    recorded = evaluate(run_dir, episodes=9, n_envs=4, video_path=tmp_path / "v.mp4", video_episodes=2)
+    assert recorded.success_rate == alone.success_rate
+    with pytest.raises(ValueError, match="n_envs"):
+        evaluate(run_dir, episodes=2, n_envs=0)
