@@ -32,6 +32,8 @@ class RunCurve:
     success: np.ndarray
     env_steps: np.ndarray
     wall_seconds: float
+    cpu_seconds: float | None = None
+    """CPU time of all its epochs (time/cpu_s); None if any epoch was logged by a version without it."""
     planned_epochs: int | None = None
     """The run's configured n_epochs (None if params.json does not say); more than len(epochs) while
     the run is unfinished."""
@@ -81,8 +83,14 @@ def read_run(run_dir: str | Path) -> RunCurve:
         success=np.array([row[SUCCESS_COLUMN] for row in rows]),
         env_steps=np.array([row.get("total/env_steps", math.nan) for row in rows]),
         wall_seconds=float(sum(row.get("time/epoch_s", 0.0) for row in rows)),
+        cpu_seconds=_total_cpu_seconds(rows),
         planned_epochs=_planned_epochs(run_dir, current_config(params)),
     )
+
+
+def _total_cpu_seconds(rows: list[dict[str, float]]) -> float | None:
+    cpu = [row.get("time/cpu_s", math.nan) for row in rows]
+    return None if any(math.isnan(value) for value in cpu) else float(sum(cpu))
 
 
 def _planned_epochs(run_dir: Path, config: dict) -> int | None:

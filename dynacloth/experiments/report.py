@@ -9,6 +9,7 @@ each run), summarised per task by the median over seeds.
 from __future__ import annotations
 
 import json
+import math
 import os
 import warnings
 from collections.abc import Callable
@@ -190,13 +191,21 @@ def _verdict_table(verdicts: list[Verdict]) -> str:
 
 
 def _compute_table(runs: list[RunCurve]) -> str:
-    lines = ["| run | epochs | env steps | wall time |", "|---|---|---|---|"]
+    lines = ["| run | epochs | env steps | wall time | CPU time |", "|---|---|---|---|---|"]
     for run in runs:
         steps = run.env_steps[-1] if len(run.env_steps) else float("nan")
         epochs = f"{len(run.epochs)}" if run.finished else f"{len(run.epochs)} of {run.planned_epochs}"
-        lines.append(f"| `{run.run_dir}` | {epochs} | {steps:,.0f} | {run.wall_seconds / 3600:.2f} h |")
-    total = sum(run.wall_seconds for run in runs) / 3600
-    return "\n".join(lines) + f"\n\nTotal: {total:.1f} h of wall time over {len(runs)} runs.\n"
+        cpu = "not recorded" if run.cpu_seconds is None else f"{run.cpu_seconds / 3600:.2f} h"
+        lines.append(
+            f"| `{run.run_dir}` | {epochs} | {steps:,.0f} | {run.wall_seconds / 3600:.2f} h | {cpu} |"
+        )
+    wall = sum(run.wall_seconds for run in runs) / 3600
+    steps = sum(run.env_steps[-1] for run in runs if len(run.env_steps) and not math.isnan(run.env_steps[-1]))
+    timed = [run.cpu_seconds for run in runs if run.cpu_seconds is not None]
+    total = f"Total: {wall:.1f} h of wall time and {steps:,.0f} env steps over {len(runs)} runs"
+    if timed:
+        total += f"; {sum(timed) / 3600:.1f} h of CPU time ({len(timed)} of the runs record it)"
+    return "\n".join(lines) + f"\n\n{total}.\n"
 
 
 def write_report(

@@ -17,7 +17,7 @@ import multiprocessing
 import time
 import traceback
 from multiprocessing.connection import Connection
-from typing import Any
+from typing import Any, NamedTuple
 
 import gymnasium as gym
 import numpy as np
@@ -36,6 +36,20 @@ def policy_arrays(agent: DDPGAgent) -> PolicyArrays:
         part: {name: tensor.detach().cpu().numpy().copy() for name, tensor in state.items()}
         for part, state in agent.policy_state_dict().items()
     }
+
+
+class CollectorReply(NamedTuple):
+    """What the child answers to one request."""
+
+    episodes: EpisodeBatch
+    diverged: list[int]
+    """Indices of the episodes that diverged."""
+    rng_state: dict[str, Any]
+    """The exploration generator's state after the episodes."""
+    seconds: float
+    """Wall seconds the child spent on the request."""
+    cpu_seconds: float
+    """CPU seconds the child's process used for it."""
 
 
 class CollectorProcess:
@@ -79,15 +93,13 @@ class CollectorProcess:
         self._connection.send((policy, [int(s) for s in seeds], rng_state, horizon))
         self._pending = True
 
-    def result(self) -> tuple[EpisodeBatch, list[int], dict[str, Any], float]:
-        """(episodes, indices of those that diverged, the exploration generator's state after them, the
-        seconds the child spent playing them)."""
+    def result(self) -> CollectorReply:
         if not self._pending:
             raise RuntimeError("the collector has no request in flight")
         self._pending = False
         self.wait_ready()
-        arrays, diverged, rng_state, seconds = self._receive()
-        return EpisodeBatch(*arrays), diverged, rng_state, seconds
+        arrays, diverged, rng_state, seconds, cpu_seconds = self._receive()
+        return CollectorReply(EpisodeBatch(*arrays), diverged, rng_state, seconds, cpu_seconds)
 
     def close(self) -> None:
         if self._process.is_alive():
@@ -131,7 +143,7 @@ def _serve(
             if setup_error is not None:
                 continue  # the parent has been told, and raises on reading it
             try:
-                start = time.perf_counter()
+                start, cpu_start = time.perf_counter(), time.process_time()
                 policy, seeds, rng_state, horizon = request
                 agent.load_policy_state_dict(
                     {part: {k: torch.from_numpy(v) for k, v in s.items()} for part, s in policy.items()}
@@ -141,8 +153,9 @@ def _serve(
                 episodes = run_episodes(
                     envs, lambda o, g: agent.explore(o, g, rng), seeds, horizon, diverged=diverged
                 )
-                seconds = time.perf_counter() - start
-                connection.send(("ok", (tuple(episodes), diverged, rng.bit_generator.state, seconds)))
+                seconds, cpu_seconds = time.perf_counter() - start, time.process_time() - cpu_start
+                reply = (tuple(episodes), diverged, rng.bit_generator.state, seconds, cpu_seconds)
+                connection.send(("ok", reply))
             except Exception:  # noqa: BLE001 - the parent re-raises it with this traceback
                 connection.send(("error", traceback.format_exc()))
     finally:

@@ -25,13 +25,15 @@ PROGRESS_COLUMNS: tuple[str, ...] = (
     "time/collect_s",
     "time/learn_s",
     "time/test_s",
+    "time/cpu_s",
     "total/env_steps",
     "total/episodes",
 )
-"""progress.csv's header; every column but "epoch" is also a TensorBoard tag. The time/ columns are wall
-seconds: the epoch's, then the busy time of collecting, learning and testing within it (collecting and
-learning overlap with DDPGConfig.overlap_collection). A run resumed from an older progress.csv keeps
-its rows, with the columns it lacked left empty."""
+"""progress.csv's header; every column but "epoch" is also a TensorBoard tag. The time/ columns but the
+last are wall seconds: the epoch's, then the busy time of collecting, learning and testing within it
+(collecting and learning overlap with DDPGConfig.overlap_collection). time/cpu_s is the epoch's CPU
+time, of the training process (all its threads) and of the collector process. A run resumed from an
+older progress.csv keeps its rows, with the columns it lacked left empty."""
 
 
 def read_progress(path: Path) -> list[dict[str, float]]:

@@ -43,6 +43,8 @@ class Trainer:
     busy_seconds: dict[str, float] = field(default_factory=lambda: dict.fromkeys(BUSY_PARTS, 0.0))
     """Seconds spent so far this epoch collecting (playing and storing), learning and testing; with
     overlap_collection, collecting and learning overlap, so their sum can exceed the epoch's time."""
+    collector_cpu_seconds: float = 0.0
+    """CPU seconds the collector process used so far this epoch."""
 
     def start_collector(self) -> CollectorProcess:
         """The collector process, started on first use (its set-up then overlaps the first updates)."""
@@ -164,10 +166,12 @@ class Trainer:
                 collector.submit(policy_arrays(self.agent), seeds, state, self.horizon)
             stats += self.learn()
             if overlapped:
-                episodes, diverged, state, seconds = collector.result()
-                self.busy_seconds["collect"] += seconds
-                self.rngs["explore"].bit_generator.state = state
-                self.store(episodes, diverged)
+                reply = collector.result()
+                self.busy_seconds["collect"] += reply.seconds
+                self.collector_cpu_seconds += reply.cpu_seconds
+                self.rngs["explore"].bit_generator.state = reply.rng_state
+                episodes = reply.episodes
+                self.store(episodes, reply.diverged)
             if on_cycle is not None:
                 on_cycle(cycle)
         return train_success, stats
@@ -178,8 +182,9 @@ class Trainer:
         on_cycle(cycle) is called after each cycle (0-based) has collected its episodes and learnt, before
         the epoch's test episodes; it only observes (a progress bar), so it cannot change the results."""
         c = self.config
-        start = time.perf_counter()
+        start, cpu_start = time.perf_counter(), time.process_time()
         self.busy_seconds = dict.fromkeys(self.busy_seconds, 0.0)
+        self.collector_cpu_seconds = 0.0
         train_success, stats = self.run_cycles(epoch, on_cycle)
         tested = self.test(epoch * c.n_test_rollouts)
         test_q = self.agent.q_value(
@@ -202,6 +207,7 @@ class Trainer:
             "time/collect_s": self.busy_seconds["collect"],
             "time/learn_s": self.busy_seconds["learn"],
             "time/test_s": self.busy_seconds["test"],
+            "time/cpu_s": time.process_time() - cpu_start + self.collector_cpu_seconds,
             "total/env_steps": episodes_done * self.horizon,
             "total/episodes": episodes_done,
         }

@@ -93,3 +93,18 @@ def test_a_run_without_epochs_yet_is_skipped_not_fatal(tmp_path, capsys) -> None
     assert "| 3 |" in (tmp_path / "report" / "report.md").read_text()
     assert main(["plot", str(tmp_path / "runs"), "--out", str(tmp_path / "fig")]) == 0
     assert "skipped:" in capsys.readouterr().err
+
+
+def test_compute_table_sums_cpu_time_where_runs_record_it(tmp_path) -> None:
+    from dynacloth.experiments.curves import read_run
+    from dynacloth.experiments.report import _compute_table
+
+    old = read_run(fake_run(tmp_path / "old", DIAG, "ddpg-her", 0, [0.1, 0.2]))
+    new = fake_run(tmp_path / "new", DIAG, "ddpg-her", 1, [0.1, 0.2])
+    rows = (new / "progress.csv").read_text().splitlines()
+    rows = [rows[0] + ",time/cpu_s"] + [row + ",1800" for row in rows[1:]]
+    (new / "progress.csv").write_text("\n".join(rows) + "\n")
+    assert old.cpu_seconds is None and read_run(new).cpu_seconds == 3600.0
+    table = _compute_table([old, read_run(new)])
+    assert "not recorded" in table and "| 1.00 h |" in table
+    assert "16,000 env steps over 2 runs; 1.0 h of CPU time (1 of the runs record it)" in table

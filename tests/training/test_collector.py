@@ -28,7 +28,7 @@ def test_the_collector_plays_the_episodes_the_trainer_would(trainer):
     collector = trainer.start_collector()
     state = trainer.rngs["explore"].bit_generator.state
     collector.submit(policy_arrays(trainer.agent), trainer.episode_seeds(7), state, HORIZON)
-    remote, remote_diverged, remote_state, seconds = collector.result()
+    remote, remote_diverged, remote_state, seconds, cpu_seconds = collector.result()
 
     local, local_diverged = trainer.play(7)  # from the same generator state, in this process
 
@@ -36,7 +36,7 @@ def test_the_collector_plays_the_episodes_the_trainer_would(trainer):
         assert np.array_equal(array, getattr(remote, name)), name
     assert remote_diverged == local_diverged == []
     assert remote_state == trainer.rngs["explore"].bit_generator.state
-    assert seconds > 0
+    assert seconds > 0 and cpu_seconds > 0
 
 
 def test_an_error_in_an_episode_is_raised_with_its_traceback(trainer):

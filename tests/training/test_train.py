@@ -43,7 +43,7 @@ def test_a_run_directory_holds_everything(tmp_path, demos):
     for row in rows:
         assert 0.0 <= row["losses/q_filter_pass_rate"] <= 1.0
         assert row["losses/bc"] >= 0.0 and math.isfinite(row["losses/critic"])
-        assert 0.0 <= row["test/success_rate"] <= 1.0 and row["time/epoch_s"] > 0
+        assert 0.0 <= row["test/success_rate"] <= 1.0 and row["time/epoch_s"] > 0 and row["time/cpu_s"] > 0
     assert result.best_success_rate == max(row["test/success_rate"] for row in rows)
 
     checkpoint = load_torch_file(tmp_path / "checkpoint.pt")
