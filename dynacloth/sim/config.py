@@ -124,9 +124,20 @@ class GripperConfig:
     """A grip attaches the nearest cloth node only if it is this close to the sphere centre (m)."""
     grasp_timeconst: float = 0.008
     """Time constant of the soft grasp constraint (s); must be >= 2 physics timesteps."""
+    response_time: float = 0.0
+    """Time constant (s) of the gripper's first-order response to a velocity command, as an arm's
+    velocity loop has; 0 (every released version so far): it moves at the commanded velocity at once."""
 
     def __post_init__(self) -> None:
         _require_positive(self, "radius", "max_speed", "grasp_radius", "grasp_timeconst")
+        _require(
+            isinstance(self.response_time, (int, float))
+            and math.isfinite(self.response_time)
+            and self.response_time >= 0,
+            "GripperConfig",
+            "response_time",
+            f"must be a finite number >= 0 (s), got {self.response_time!r}",
+        )
 
 
 @dataclass(frozen=True)

@@ -6,6 +6,7 @@ grippers, whether they grip, and which box they must stay in.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import mujoco
@@ -42,6 +43,8 @@ class ClothWorld:
         self.data = mujoco.MjData(self.model)
         self._randomiser = PhysicsRandomiser(self.model, self.index, config)
         self._gripper_velocity = np.zeros((layout.n_grippers, 3))
+        self._substep_velocity = np.zeros((layout.n_grippers, 3))
+        """Each gripper's velocity over the last physics substep: the state of its lagged response."""
         self._grasped = np.full(layout.n_grippers, NO_NODE)
         self._unstable_reason: str | None = None
 
@@ -62,6 +65,7 @@ class ClothWorld:
         self.data.eq_active[self.index.grasp_eq.ravel()] = 0
         self._grasped[:] = NO_NODE
         self._gripper_velocity[:] = 0.0
+        self._substep_velocity[:] = 0.0
         self._unstable_reason = None
         mujoco.mj_forward(self.model, self.data)
 
@@ -119,14 +123,23 @@ class ClothWorld:
         """Advance one control step with each gripper moving at ``velocity`` (m/s), clipped to ``workspace``.
 
         The target velocity is integrated on every physics substep, so the grasp constraint sees a smooth
-        path; a gripper that reaches the workspace boundary stops there.
+        path; a gripper that reaches the workspace boundary stops there. With a gripper response_time,
+        the velocity moves towards the command on every substep by the exact first-order blend, from
+        the velocity the gripper actually had (so a gripper stopped by the boundary starts again at rest).
         """
         physics = self.config.physics
         start = self.gripper_positions()
         mocap = self.index.gripper_mocap
+        response_time = self.config.gripper.response_time
+        blend = 1.0 if response_time == 0 else -math.expm1(-physics.timestep / response_time)
         for _ in range(physics.substeps):
-            target = self.data.mocap_pos[mocap] + velocity * physics.timestep
-            self.data.mocap_pos[mocap] = workspace.clip(target)
+            before = self.data.mocap_pos[mocap].copy()
+            if response_time == 0:  # the ideal gripper, bit for bit as released
+                moved = velocity
+            else:
+                moved = self._substep_velocity + blend * (velocity - self._substep_velocity)
+            self.data.mocap_pos[mocap] = workspace.clip(before + moved * physics.timestep)
+            self._substep_velocity = (self.data.mocap_pos[mocap] - before) / physics.timestep
             mujoco.mj_step(self.model, self.data)
         self._gripper_velocity = (self.gripper_positions() - start) / physics.control_dt
         self._unstable_reason = self._check_stability()

@@ -180,3 +180,39 @@ def test_rendering_shows_cloth_and_red_gripper() -> None:
     blue = (frame[..., 2] > 150) & (frame[..., 0] < 120)
     assert red.sum() > 3 and blue.sum() > 200
     env.close()
+
+
+def test_a_gripper_with_a_response_time_approaches_the_commanded_velocity() -> None:
+    import dataclasses
+
+    from dynacloth.sim.config import WorldConfig
+
+    tau = 0.05
+    base = WorldConfig()
+    lagged = dataclasses.replace(base, gripper=dataclasses.replace(base.gripper, response_time=tau))
+    ideal_env, lagged_env = DiagonalFoldEnv(world_config=base), DiagonalFoldEnv(world_config=lagged)
+    speed, dt = 0.5, base.physics.control_dt
+
+    def heights(env) -> np.ndarray:
+        """The gripper's rise after each of 10 steps lifting at `speed` from rest."""
+        env.reset(seed=3)
+        z0 = env.world.gripper_positions()[0, 2]
+        rise = []
+        for _ in range(10):
+            env.step(grip_action((0, 0, speed)))
+            rise.append(env.world.gripper_positions()[0, 2] - z0)
+        return np.array(rise)
+
+    assert np.allclose(heights(ideal_env), speed * dt * np.arange(1, 11))
+    # From rest, substep k moves at v (1 - exp(-k h / tau)), the first-order response sampled at the
+    # substeps; within 1 % of the continuous x(t) = v (t - tau (1 - exp(-t / tau))) after 0.2 s.
+    h, substeps = base.physics.timestep, base.physics.substeps
+    k = np.arange(1, 10 * substeps + 1)
+    expected = np.cumsum(speed * h * (1 - np.exp(-k * h / tau)))[substeps - 1 :: substeps]
+    lifted = heights(lagged_env)
+    assert np.allclose(lifted, expected, rtol=1e-9, atol=1e-12)
+    t = dt * 10
+    assert lifted[-1] == pytest.approx(speed * (t - tau * (1 - np.exp(-t / tau))), rel=0.01)
+    assert np.array_equal(heights(lagged_env), lifted)  # reset clears the lagged velocity
+    with pytest.raises(ValueError, match="response_time"):
+        GripperConfig(response_time=-0.01)
