@@ -23,7 +23,6 @@ version is played in every configuration unless the configuration names an older
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import time
 from dataclasses import dataclass
 
@@ -36,7 +35,7 @@ from dynacloth.envs import task_entry
 from dynacloth.envs.place_on_table import PlaceOnTableConfig
 from dynacloth.envs.sideways_fold import SidewaysFoldConfig
 from dynacloth.sim.config import WorldConfig
-from dynacloth.sim.versions import physics_preset
+from dynacloth.sim.versions import world_config_from_spec
 
 DYNAMIC_TASKS = ("sideways-fold", "place-on-table")
 PLACEMENT_ONLY = {
@@ -57,17 +56,7 @@ class Candidate:
 
 def parse_candidate(text: str) -> Candidate:
     """``v1`` or ``v1:cloth.mass=0.02,physics.timestep=0.002``."""
-    version, _, changes = text.partition(":")
-    config = physics_preset(version)
-    for change in filter(None, changes.split(",")):
-        path, _, value = change.partition("=")
-        section_name, _, field_name = path.partition(".")
-        section = getattr(config, section_name)
-        current = getattr(section, field_name)
-        parsed = type(current)(value) if not isinstance(current, bool) else value.lower() in ("1", "true")
-        config = dataclasses.replace(
-            config, **{section_name: dataclasses.replace(section, **{field_name: parsed})}
-        )
+    version, config = world_config_from_spec(text)
     return Candidate(text, version, config)
 
 

@@ -7,6 +7,8 @@ A version's preset never changes once released: ``dynacloth/<Task>-v0`` is built
 
 from __future__ import annotations
 
+import dataclasses
+
 from dynacloth.sim.config import ClothConfig, GripperConfig, PhysicsConfig, TableConfig, WorldConfig
 
 VERSIONS: tuple[str, ...] = ("v0", "v1")
@@ -52,3 +54,25 @@ def physics_preset(version: str) -> WorldConfig:
     if version not in _PRESETS:
         raise ValueError(f"version: unknown environment version {version!r}; known: {', '.join(VERSIONS)}")
     return _PRESETS[version]
+
+
+def world_config_from_spec(spec: str) -> tuple[str, WorldConfig]:
+    """(version, world config) of ``v1`` or ``v1:gripper.response_time=0.05,cloth.mass=0.02``: a version's
+    preset with some fields changed, for benchmarks and searches over candidate physics."""
+    version, _, changes = spec.partition(":")
+    config = physics_preset(version)
+    for change in filter(None, changes.split(",")):
+        path, sep, value = change.partition("=")
+        section_name, _, field_name = path.strip().partition(".")
+        section = getattr(config, section_name, None)
+        if not sep or not dataclasses.is_dataclass(section) or not hasattr(section, field_name):
+            raise ValueError(f"world spec {spec!r}: {change!r} is not section.field=value of a WorldConfig")
+        current = getattr(section, field_name)
+        if isinstance(current, bool):
+            parsed: object = value.strip().lower() in ("1", "true")
+        else:
+            parsed = type(current)(value)
+        config = dataclasses.replace(
+            config, **{section_name: dataclasses.replace(section, **{field_name: parsed})}
+        )
+    return version, config

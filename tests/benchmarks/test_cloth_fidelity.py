@@ -30,7 +30,7 @@ def test_a_configuration_is_a_version_with_fields_changed() -> None:
     assert candidate.config.cloth.mass == 0.02 and candidate.config.physics.substeps == 5
     assert candidate.config.cloth.self_collision is False
     assert candidate.config.table == expected.table
-    with pytest.raises(AttributeError):
+    with pytest.raises(ValueError, match="cloth.colour=red"):
         benchmark.parse_candidate("v1:cloth.colour=red")
 
 

@@ -68,3 +68,16 @@ def test_a_vector_env_of_an_old_version_builds_that_version() -> None:
     vec = gym.make_vec("dynacloth/DiagonalFold-v0", num_envs=2, vectorization_mode="vector_entry_point")
     assert all(env.unwrapped.version == "v0" for env in vec.envs)
     vec.close()
+
+
+def test_a_world_spec_is_a_preset_with_fields_changed() -> None:
+    from dynacloth.sim.versions import physics_preset, world_config_from_spec
+
+    assert world_config_from_spec("v0") == ("v0", physics_preset("v0"))
+    version, config = world_config_from_spec("v1:gripper.response_time=0.05,cloth.self_collision=false")
+    assert version == "v1" and config.gripper.response_time == 0.05 and config.cloth.self_collision is False
+    assert config.cloth.mass == physics_preset("v1").cloth.mass
+    with pytest.raises(ValueError, match="not section.field=value"):
+        world_config_from_spec("v1:gripper.no_such_field=1")
+    with pytest.raises(ValueError, match="unknown environment version"):
+        world_config_from_spec("v9")
