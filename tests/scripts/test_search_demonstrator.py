@@ -1,0 +1,43 @@
+"""scripts/search_demonstrator.py scores candidates on fixed episodes and keeps the best one found."""
+
+import importlib.util
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+SCRIPT = Path(__file__).parents[2] / "scripts" / "search_demonstrator.py"
+
+
+def load_script():
+    spec = importlib.util.spec_from_file_location("search_demonstrator", SCRIPT)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module  # dataclasses look their module up while the class is built
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_keywords_round_trip_through_vectors_within_bounds() -> None:
+    script = load_script()
+    space = script.SEARCH_SPACES["sideways-fold"]
+    _, defaults = script.reference_motion("dynacloth/SidewaysFold-v1")
+    vector = script.to_vector(space, defaults)
+    assert script.to_keywords(space, vector, defaults) == {p.name: defaults[p.name] for p in space}
+    wild = script.to_keywords(space, vector + 1e3, defaults)
+    assert wild["peak"] == (0.1, 0.35, 0.25) and wild["lift_steps"] == 25
+    assert isinstance(wild["swing_steps"], int)
+
+
+def test_a_search_of_one_candidate_scores_the_current_demonstrator(tmp_path) -> None:
+    script = load_script()
+    out = tmp_path / "best.json"
+    argv = ["--task", "diagonal-fold", "--rounds", "1", "--population", "1", "--elite", "1"]
+    assert script.main([*argv, "--seeds", "3", "4", "--workers", "1", "--out", str(out)]) == 0
+    best = json.loads(out.read_text())
+    _, defaults = script.reference_motion("dynacloth/DiagonalFold-v1")
+    assert best["keywords"] == {name: defaults[name] for name in ("lift", "speed", "lower_speed")}
+    episodes = script.Episodes("dynacloth/DiagonalFold-v1", "v1", (3,), 0.1)
+    assert (best["success"], best["worst_distance"]) == script.score(episodes, best["keywords"])
+    assert best["success"] == 1.0 and best["worst_distance"] < 0.05  # the carry solves both episodes
+    assert best["env_id"] == "dynacloth/DiagonalFold-v1" and np.isclose(best["noise"], 0.1)
