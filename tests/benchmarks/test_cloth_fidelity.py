@@ -2,24 +2,16 @@
 
 from __future__ import annotations
 
-import importlib.util
 import re
-import sys
-from pathlib import Path
 
 import pytest
 
 from dynacloth.sim.versions import physics_preset
-
-SCRIPT = Path(__file__).parents[2] / "benchmarks" / "cloth_fidelity.py"
+from tests.script_module import load_script
 
 
 def load_benchmark():
-    spec = importlib.util.spec_from_file_location("cloth_fidelity", SCRIPT)
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module  # dataclasses look their module up while the class is built
-    spec.loader.exec_module(module)
-    return module
+    return load_script("benchmarks/cloth_fidelity.py")
 
 
 def test_a_configuration_is_a_version_with_fields_changed() -> None:

@@ -1,25 +1,18 @@
 """scripts/search_demonstrator.py scores candidates on fixed episodes and keeps the best one found."""
 
-import importlib.util
 import json
-import sys
-from pathlib import Path
 
 import numpy as np
 
-SCRIPT = Path(__file__).parents[2] / "scripts" / "search_demonstrator.py"
+from tests.script_module import load_script
 
 
-def load_script():
-    spec = importlib.util.spec_from_file_location("search_demonstrator", SCRIPT)
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module  # dataclasses look their module up while the class is built
-    spec.loader.exec_module(module)
-    return module
+def load_search():
+    return load_script("scripts/search_demonstrator.py")
 
 
 def test_keywords_round_trip_through_vectors_within_bounds() -> None:
-    script = load_script()
+    script = load_search()
     space = script.SEARCH_SPACES["sideways-fold"]
     _, defaults = script.reference_motion("dynacloth/SidewaysFold-v1")
     vector = script.to_vector(space, defaults)
@@ -30,7 +23,7 @@ def test_keywords_round_trip_through_vectors_within_bounds() -> None:
 
 
 def test_a_search_of_one_candidate_scores_the_current_demonstrator(tmp_path) -> None:
-    script = load_script()
+    script = load_search()
     out = tmp_path / "best.json"
     argv = ["--task", "diagonal-fold", "--rounds", "1", "--population", "1", "--elite", "1"]
     assert script.main([*argv, "--seeds", "3", "4", "--workers", "1", "--out", str(out)]) == 0
