@@ -58,7 +58,7 @@ class RecordingConfig:
 
     def __post_init__(self) -> None:
         if self.task not in TASK_NAMES:
-            raise ValueError(f"task: unknown task {self.task!r}; choose from {', '.join(TASK_NAMES)}")
+            raise ValueError(f"task: unknown task {self.task!r}; known tasks: {', '.join(TASK_NAMES)}")
         if not isinstance(self.episodes, int) or self.episodes < 1:
             raise ValueError(f"episodes: must be an int >= 1, got {self.episodes!r}")
         if not isinstance(self.seed, int) or self.seed < 0:

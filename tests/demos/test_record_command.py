@@ -81,7 +81,7 @@ def test_info_refuses_a_truncated_file(tmp_path, capsys) -> None:
     [
         (
             ["--task", "napkin"],
-            "unknown task 'napkin'; choose from diagonal-fold, sideways-fold, place-on-table",
+            "unknown task 'napkin'; known tasks: diagonal-fold, sideways-fold, place-on-table",
         ),
         (["--task", "placing"], "unknown task 'placing'"),
         (["--task", "diagonal-fold", "--episodes", "0"], "episodes: must be an int >= 1, got 0"),

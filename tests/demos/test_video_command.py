@@ -43,7 +43,7 @@ def test_full_video_of_placing_on_the_table(tmp_path, capsys) -> None:
 @pytest.mark.parametrize(
     ("extra", "message"),
     [
-        (["--task", "napkin", "--out", "x.mp4"], "unknown task 'napkin'; choose from diagonal-fold"),
+        (["--task", "napkin", "--out", "x.mp4"], "unknown task 'napkin'; known tasks: diagonal-fold"),
         (["--task", "diagonal-fold", "--out", "x.gif"], "--out: must be a .mp4 file"),
         (["--task", "diagonal-fold", "--out", "x.mp4", "--strip", "s.jpg"], "--strip: must be a .png file"),
         (
