@@ -64,8 +64,15 @@ def add_evaluate_parser(subparsers: Any) -> argparse.ArgumentParser:
     )
     parser.add_argument("run_dir", type=Path)
     parser.add_argument("--episodes", type=int, default=100)
-    parser.add_argument("--video", type=Path, default=None, help="write an .mp4 of the first episodes")
+    parser.add_argument("--video", type=Path, default=None, help="write a video (.mp4, .gif) of the first episodes")
     parser.add_argument("--video-episodes", type=int, default=3)
+    parser.add_argument(
+        "--video-size",
+        type=_video_size,
+        default=None,
+        metavar="WxH",
+        help="render the video at this size, e.g. 320x240 (default: the env's, 640x480 for cloth)",
+    )
     parser.add_argument(
         "--frame-every",
         type=int,
@@ -172,6 +179,13 @@ def run_train(args: argparse.Namespace) -> int:
     return 0
 
 
+def _video_size(text: str) -> tuple[int, int]:
+    width, sep, height = text.lower().partition("x")
+    if not sep or not width.isdigit() or not height.isdigit() or int(width) < 16 or int(height) < 16:
+        raise argparse.ArgumentTypeError(f"expected WIDTHxHEIGHT of at least 16x16 pixels, got {text!r}")
+    return int(width), int(height)
+
+
 def run_evaluate(args: argparse.Namespace) -> int:
     from dynacloth.training.evaluate import evaluate
 
@@ -185,6 +199,7 @@ def run_evaluate(args: argparse.Namespace) -> int:
             seed=args.seed,
             frame_every=args.frame_every,
             n_envs=args.envs,
+            video_size=args.video_size,
         )
     except (ValueError, FileNotFoundError) as error:
         print(f"dynacloth evaluate: error: {error}", file=sys.stderr)

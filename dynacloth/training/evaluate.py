@@ -53,6 +53,7 @@ def evaluate(
     seed: int | None = None,
     frame_every: int = VIDEO_FRAME_EVERY,
     n_envs: int = 2,
+    video_size: tuple[int, int] | None = None,
 ) -> EvalResult:
     """Run `episodes` noise-free episodes of run_dir's best (falling back to last) or last policy.
 
@@ -60,7 +61,9 @@ def evaluate(
     seed defaults to the run's seed. With video_path, the first video_episodes episodes are recorded,
     a frame every frame_every steps, at video_fps(env, frame_every): the video plays in real time.
     The other episodes are played n_envs at a time, one thread an env (as the training loop's test
-    episodes are); episode k is reset with the same seed whatever n_envs is.
+    episodes are); episode k is reset with the same seed whatever n_envs is. video_size (width, height)
+    renders the video at that size instead of the env's default, for envs that take render_width and
+    render_height (the cloth envs do); a .gif path writes a GIF.
     """
     run_dir = Path(run_dir)
     if not run_dir.is_dir():
@@ -75,7 +78,7 @@ def evaluate(
     params = read_params(run_dir)
     agent, _ = load_policy(policy_file)
     seed = agent.config.seed if seed is None else seed
-    env, frames = _make_env(params["env_id"], params["env_kwargs"], video_path is not None)
+    env, frames = _make_env(params["env_id"], params["env_kwargs"], video_path is not None, video_size)
     recorded = min(video_episodes, episodes) if frames is not None else 0
     extra = min(n_envs, episodes) - 1
     envs = [env] + [gym.make(params["env_id"], **params["env_kwargs"]) for _ in range(extra)]
@@ -109,12 +112,15 @@ def _policy_file(run_dir: Path, policy: str) -> Path:
     raise FileNotFoundError(f"{run_dir} holds no {' or '.join(names)}: has it finished an epoch?")
 
 
-def _make_env(env_id: str, env_kwargs: dict[str, Any], want_video: bool) -> tuple[gym.Env, list[Any] | None]:
+def _make_env(
+    env_id: str, env_kwargs: dict[str, Any], want_video: bool, video_size: tuple[int, int] | None = None
+) -> tuple[gym.Env, list[Any] | None]:
     """The env, and a frame list when a video is wanted and the env renders rgb_array frames."""
     if not want_video:
         return gym.make(env_id, **env_kwargs), None
+    size = {} if video_size is None else {"render_width": video_size[0], "render_height": video_size[1]}
     try:
-        env = gym.make(env_id, render_mode="rgb_array", **env_kwargs)
+        env = gym.make(env_id, render_mode="rgb_array", **size, **env_kwargs)
     except (TypeError, ValueError, gym.error.Error) as error:
         warnings.warn(f"{env_id} cannot render rgb_array frames ({error}); no video is written", stacklevel=3)
         return gym.make(env_id, **env_kwargs), None

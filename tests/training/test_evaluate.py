@@ -1,3 +1,4 @@
+import argparse
 import math
 import types
 
@@ -112,3 +113,17 @@ def test_episodes_side_by_side_score_as_one_at_a_time(run_dir, tmp_path):
     assert recorded.success_rate == alone.success_rate
     with pytest.raises(ValueError, match="n_envs"):
         evaluate(run_dir, episodes=2, n_envs=0)
+
+
+def test_a_cloth_video_can_be_rendered_smaller() -> None:
+    from dynacloth.training.commands import _video_size
+    from dynacloth.training.evaluate import _make_env
+
+    env, frames = _make_env("dynacloth/DiagonalFold-v1", {}, True, video_size=(160, 120))
+    try:
+        assert frames == [] and env.render().shape == (120, 160, 3)
+    finally:
+        env.close()
+    assert _video_size("320x240") == (320, 240)
+    with pytest.raises(argparse.ArgumentTypeError, match="WIDTHxHEIGHT"):
+        _video_size("320")
