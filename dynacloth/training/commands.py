@@ -64,7 +64,9 @@ def add_evaluate_parser(subparsers: Any) -> argparse.ArgumentParser:
     )
     parser.add_argument("run_dir", type=Path)
     parser.add_argument("--episodes", type=int, default=100)
-    parser.add_argument("--video", type=Path, default=None, help="write a video (.mp4, .gif) of the first episodes")
+    parser.add_argument(
+        "--video", type=Path, default=None, help="write a video (.mp4 or .gif) of the first episodes"
+    )
     parser.add_argument("--video-episodes", type=int, default=3)
     parser.add_argument(
         "--video-size",
