@@ -19,6 +19,7 @@ from dynacloth.replay.her import future_probability
 
 METHODS: tuple[str, ...] = ("ddpg", "ddpg-her", "ddpg-demo", "ddpg-demo-her")
 DEVICES: tuple[str, ...] = ("cpu", "cuda", "auto")
+BACKENDS: tuple[str, ...] = ("cpu", "warp")
 
 
 @dataclass(frozen=True)
@@ -102,6 +103,12 @@ class DDPGConfig:
     authors'. Deterministic either way: the copy is taken at a fixed point of the schedule, exploration
     noise has its own generator, and episodes enter the replay buffer and the normalisers in cycle
     order, after the updates they overlapped."""
+    backend: str = "cpu"
+    """Simulation backend of the training and test episodes. ``cpu``: MuJoCo envs (gym.make), one
+    thread each. ``warp``: one MuJoCo Warp vector env of n_rollout_envs worlds for training and one of
+    n_test_envs for tests, on the learner's ``device`` (cuda: the GPU; cpu: Warp's CPU device, slow, for
+    tests); it plays in the learner's process, so overlap_collection must be off. Same episodes but for
+    float32 physics."""
     precision: str = "auto"
     """``auto``, ``bf16`` or ``fp32``: the format of the networks' matrix products in the updates.
     ``bf16`` runs the forward and backward passes under bfloat16 autocast; weights, Adam state,
@@ -238,6 +245,13 @@ def _require(condition: bool, field: str, rule: str, value: object) -> None:
 def _check_values(c: DDPGConfig) -> None:
     _require(c.method in METHODS, "method", f"one of {list(METHODS)}", c.method)
     _require(c.device in DEVICES, "device", f"one of {list(DEVICES)}", c.device)
+    _require(c.backend in BACKENDS, "backend", f"one of {list(BACKENDS)}", c.backend)
+    _require(
+        c.backend == "cpu" or not c.overlap_collection,
+        "overlap_collection",
+        "False with backend='warp' (its worlds are stepped in the learner's process)",
+        c.overlap_collection,
+    )
     _require(c.precision in PRECISIONS, "precision", f"one of {list(PRECISIONS)}", c.precision)
     _require(c.seed >= 0, "seed", "non-negative", c.seed)
     for name in (

@@ -73,6 +73,10 @@ class ClothGoalEnv(gym.Env[Observation, np.ndarray]):
     """Grid coordinates (u, v) of the cloth points that must reach the goals, in goal order."""
     camera: CameraView = CameraView()
     """Camera used by ``render``."""
+    grip_action: bool = True
+    """Whether the action ends with a grip component (> 0 closes every gripper, <= 0 opens them); without
+    one the grippers hold what they hold from the start. The first three components are always the
+    velocity that every gripper moves at, in units of ``gripper.max_speed``."""
 
     def __init__(
         self,
@@ -121,18 +125,22 @@ class ClothGoalEnv(gym.Env[Observation, np.ndarray]):
         return np.array([self.world.index.node_at(u, v) for u, v in self.goal_points_uv])
 
     @abstractmethod
-    def _action_dim(self) -> int: ...
-
-    @abstractmethod
     def _episode_start(self, rng: np.random.Generator) -> EpisodeStart: ...
 
     @abstractmethod
     def _sample_goal(self, rng: np.random.Generator) -> np.ndarray:
         """Goal points, shape (n_goal_points, 3), given the world just reset."""
 
-    @abstractmethod
+    def _action_dim(self) -> int:
+        return 3 + int(self.grip_action)
+
     def _gripper_commands(self, action: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Map a clipped action to (velocity (n_grippers, 3) in m/s, grip (n_grippers,) bool)."""
+        n_grippers = self.world.layout.n_grippers
+        velocity = np.repeat(action[None, :3] * self.world_config.gripper.max_speed, n_grippers, axis=0)
+        if self.grip_action:
+            return velocity, np.full(n_grippers, action[3] > 0.0)
+        return velocity, np.ones(n_grippers, dtype=bool)
 
     # ------------------------------------------------------------------ gym API
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):

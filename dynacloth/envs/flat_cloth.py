@@ -56,9 +56,6 @@ class FlatClothEnv(ClothGoalEnv):
     def _grasp_corner(self) -> tuple[float, float]:
         raise NotImplementedError
 
-    def _action_dim(self) -> int:
-        return 4
-
     def _layer_height(self) -> float:
         """Height of a cloth layer lying on another one."""
         return 2 * self.world_config.cloth.node_radius
@@ -90,7 +87,3 @@ class FlatClothEnv(ClothGoalEnv):
 
     def _workspace_marker(self, cloth_offset: np.ndarray) -> np.ndarray | None:
         return None
-
-    def _gripper_commands(self, action: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        velocity = action[None, :3] * self.world_config.gripper.max_speed
-        return velocity, np.array([action[3] > 0.0])

@@ -53,6 +53,7 @@ class PlaceOnTableEnv(ClothGoalEnv):
     goal_points_uv = ((0.0, 0.0), (1.0, 0.0))
     held_corners_uv = ((0.0, 1.0), (1.0, 1.0))
     camera = CameraView(lookat=(-0.15, 0.0, -0.05), distance=1.0, azimuth=20.0, elevation=-30.0)
+    grip_action = False
 
     def __init__(self, task_config: PlaceOnTableConfig | None = None, **kwargs) -> None:
         self.task_config = task_config or PlaceOnTableConfig()
@@ -70,9 +71,6 @@ class PlaceOnTableEnv(ClothGoalEnv):
             n_goals=2,
             workspace_plane=("x", 0.4),
         )
-
-    def _action_dim(self) -> int:
-        return 3
 
     def _episode_start(self, rng: np.random.Generator) -> EpisodeStart:
         cfg = self.task_config
@@ -100,7 +98,3 @@ class PlaceOnTableEnv(ClothGoalEnv):
         goal[:, 1] = hanging[:, 1] + rng.uniform(-cfg.goal_shift, cfg.goal_shift)
         goal[:, 2] = self.world_config.cloth.node_radius
         return goal
-
-    def _gripper_commands(self, action: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        velocity = np.repeat(action[None, :] * self.world_config.gripper.max_speed, 2, axis=0)
-        return velocity, np.ones(2, dtype=bool)

@@ -138,11 +138,32 @@ def _make_world(
     return env
 
 
-def _vector_env_of(env_id: str) -> Callable[..., ClothVectorEnv]:
-    def make(num_envs: int, **kwargs: Any) -> ClothVectorEnv:
-        return ClothVectorEnv(env_id, num_envs, **kwargs)
+BACKENDS = ("cpu", "warp")
+"""Simulation backends of the vector envs: MuJoCo on CPU threads, or MuJoCo Warp (GPU, or its CPU device)."""
 
-    make.__doc__ = f"``num_envs`` worlds of {env_id}."
+
+def make_vector_env(env_id: str, num_envs: int, backend: str = "cpu", **kwargs: Any) -> gym.vector.VectorEnv:
+    """``num_envs`` worlds of ``env_id`` on ``backend``: ClothVectorEnv ("cpu") or WarpClothVectorEnv
+    ("warp", with ``device="cuda"`` or ``"cpu"``; needs the optional ``dynacloth[warp]`` extra)."""
+    if backend == "cpu":
+        return ClothVectorEnv(env_id, num_envs, **kwargs)
+    if backend != "warp":
+        raise ValueError(f"backend: must be one of {', '.join(BACKENDS)}, got {backend!r}")
+    try:
+        from dynacloth.envs.warp_vector import WarpClothVectorEnv
+    except ImportError as error:
+        raise ImportError(
+            f"backend='warp' needs MuJoCo Warp and PyTorch ({error}); install them with "
+            "pip install 'dynacloth[warp]'"
+        ) from error
+    return WarpClothVectorEnv(env_id, num_envs, **kwargs)
+
+
+def _vector_env_of(env_id: str) -> Callable[..., gym.vector.VectorEnv]:
+    def make(num_envs: int, backend: str = "cpu", **kwargs: Any) -> gym.vector.VectorEnv:
+        return make_vector_env(env_id, num_envs, backend, **kwargs)
+
+    make.__doc__ = f"``num_envs`` worlds of {env_id} on ``backend`` (see make_vector_env)."
     return make
 
 

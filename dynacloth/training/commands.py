@@ -11,7 +11,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from dynacloth.agents.config import METHODS, DDPGConfig, parse_overrides
+from dynacloth.agents.config import BACKENDS, METHODS, DDPGConfig, parse_overrides
 from dynacloth.replay.episode import EpisodeBatch
 
 DEFAULT_DEMO_EPISODES = 20
@@ -39,6 +39,12 @@ def add_train_parser(subparsers: Any) -> argparse.ArgumentParser:
     parser.add_argument("--resume", action="store_true", help="continue the run in --out from its checkpoint")
     parser.add_argument("--n-rollout-envs", type=int, default=DDPGConfig.n_rollout_envs)
     parser.add_argument("--device", choices=("cpu", "cuda", "auto"), default=DDPGConfig.device)
+    parser.add_argument(
+        "--backend",
+        choices=BACKENDS,
+        default=DDPGConfig.backend,
+        help="simulation backend: cpu (MuJoCo) or warp (MuJoCo Warp on --device; turns overlap_collection off)",
+    )
     parser.add_argument(
         "--torch-threads", type=int, default=DDPGConfig.torch_threads, help="torch CPU threads"
     )
@@ -139,7 +145,10 @@ def config_from_args(args: argparse.Namespace) -> DDPGConfig:
         "n_rollout_envs": args.n_rollout_envs,
         "device": args.device,
         "torch_threads": args.torch_threads,
+        "backend": getattr(args, "backend", DDPGConfig.backend),
     }
+    if named["backend"] == "warp":  # the warp worlds are stepped in the learner's process
+        named["overlap_collection"] = False
     return DDPGConfig(**{**named, **parse_overrides(getattr(args, "overrides", []))})
 
 

@@ -17,7 +17,13 @@ from dynacloth.replay.buffer import EpisodeReplayBuffer
 from dynacloth.replay.episode import EpisodeBatch, concatenate_episodes
 from dynacloth.replay.her import RewardFn, TransitionBatch, concatenate_transitions, sample_her_transitions
 from dynacloth.training.collector import CollectorProcess, policy_arrays
-from dynacloth.training.rollout import TEST_STREAM, TRAIN_STREAM, episode_seed, run_episodes
+from dynacloth.training.rollout import (
+    TEST_STREAM,
+    TRAIN_STREAM,
+    episode_seed,
+    run_episodes,
+    run_vector_episodes,
+)
 
 BUSY_PARTS = ("collect", "learn", "test")
 
@@ -45,6 +51,10 @@ class Trainer:
     overlap_collection, collecting and learning overlap, so their sum can exceed the epoch's time."""
     collector_cpu_seconds: float = 0.0
     """CPU seconds the collector process used so far this epoch."""
+    rollout_vector: gym.vector.VectorEnv | None = None
+    """With backend='warp': the vector env whose n_rollout_envs worlds play the training episodes."""
+    test_vector: gym.vector.VectorEnv | None = None
+    """With backend='warp': the vector env whose worlds play the test episodes, as many at a time."""
 
     def start_collector(self) -> CollectorProcess:
         """The collector process, started on first use (its set-up then overlaps the first updates)."""
@@ -79,13 +89,17 @@ class Trainer:
         start = time.perf_counter()
         rng = self.rngs["explore"]
         diverged: list[int] = []
-        episodes = run_episodes(
-            self.envs,
-            lambda o, g: self.agent.explore(o, g, rng),
-            self.episode_seeds(first_episode),
-            self.horizon,
-            diverged=diverged,
-        )
+
+        def policy(observation: np.ndarray, goal: np.ndarray) -> np.ndarray:
+            return self.agent.explore(observation, goal, rng)
+
+        seeds = self.episode_seeds(first_episode)
+        if self.rollout_vector is not None:
+            episodes = run_vector_episodes(
+                self.rollout_vector, policy, seeds, self.horizon, diverged=diverged
+            )
+        else:
+            episodes = run_episodes(self.envs, policy, seeds, self.horizon, diverged=diverged)
         self.busy_seconds["collect"] += time.perf_counter() - start
         return episodes, diverged
 
@@ -127,9 +141,16 @@ class Trainer:
         start = time.perf_counter()
         indices = range(first_episode, first_episode + self.config.n_test_rollouts)
         seeds = [episode_seed(self.config.seed, TEST_STREAM, i) for i in indices]
-        width = min(len(self.envs), self.config.n_test_envs)
-        groups = [seeds[i : i + width] for i in range(0, len(seeds), width)]
-        batches = [run_episodes(self.envs, self.agent.act, group, self.horizon) for group in groups]
+        if self.test_vector is not None:
+            width = self.test_vector.num_envs
+            groups = [seeds[i : i + width] for i in range(0, len(seeds), width)]
+            batches = [
+                run_vector_episodes(self.test_vector, self.agent.act, group, self.horizon) for group in groups
+            ]
+        else:
+            width = min(len(self.envs), self.config.n_test_envs)
+            groups = [seeds[i : i + width] for i in range(0, len(seeds), width)]
+            batches = [run_episodes(self.envs, self.agent.act, group, self.horizon) for group in groups]
         self.busy_seconds["test"] += time.perf_counter() - start
         return concatenate_episodes(batches)
 

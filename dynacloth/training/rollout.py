@@ -142,3 +142,67 @@ def run_episodes(
     return EpisodeBatch(
         obs=obs, achieved_goal=achieved, desired_goal=desired, action=actions, is_success=success
     )
+
+
+def run_vector_episodes(
+    envs: gym.vector.VectorEnv,
+    policy: PolicyFn,
+    seeds: Sequence[int],
+    horizon: int,
+    diverged: list[int] | None = None,
+) -> EpisodeBatch:
+    """One episode on each of the first len(seeds) worlds of a batched vector env (the warp backend),
+    in lockstep, as run_episodes plays them on single envs: world i is reset with seeds[i], and an
+    episode whose simulation diverges is cut the same way. Worlds beyond len(seeds) are stepped too and
+    discarded. The vector env must give NumPy arrays and never autoreset within the horizon."""
+    n = len(seeds)
+    if not 1 <= n <= envs.num_envs:
+        raise ValueError(f"{n} seeds for a vector env of {envs.num_envs} worlds")
+    dims = env_dims_of_vector(envs)
+    world_seeds = [int(s) for s in seeds] + [int(seeds[-1])] * (envs.num_envs - n)
+    observation, _ = envs.reset(seed=world_seeds)
+    obs = np.zeros((n, horizon + 1, dims.obs), dtype=np.float32)
+    achieved = np.zeros((n, horizon + 1, dims.goal), dtype=np.float32)
+    desired = np.zeros((n, horizon, dims.goal), dtype=np.float32)
+    actions = np.zeros((n, horizon, dims.action), dtype=np.float32)
+    success = np.zeros((n, horizon), dtype=np.float32)
+    alive = np.ones(n, dtype=bool)
+    obs[:, 0], achieved[:, 0] = observation["observation"][:n], observation["achieved_goal"][:n]
+    batch_actions = np.zeros(envs.action_space.shape, dtype=np.float32)
+    for t in range(horizon):
+        desired[:, t] = np.where(alive[:, None], observation["desired_goal"][:n], desired[:, t - 1])
+        actions[:, t] = policy(obs[:, t], desired[:, t])
+        batch_actions[:n] = actions[:, t]
+        observation, _, terminated, truncated, info = envs.step(batch_actions)
+        unstable = np.asarray(info["sim_unstable"][:n], dtype=bool) & alive
+        alive &= ~unstable
+        # A diverged episode holds its last state (the env repeats its last observation, then resets it).
+        keep = ~alive[:, None]
+        obs[:, t + 1] = np.where(keep, obs[:, t], observation["observation"][:n])
+        achieved[:, t + 1] = np.where(keep, achieved[:, t], observation["achieved_goal"][:n])
+        success[:, t] = np.where(alive, np.asarray(info["is_success"][:n], dtype=np.float32), 0.0)
+        ended = np.asarray(terminated[:n]) | (np.asarray(truncated[:n]) & ~unstable)
+        if np.any(ended[alive] != (t == horizon - 1)):
+            raise RuntimeError(
+                f"episode ended at step {t + 1} of {horizon}; the agent needs fixed-horizon episodes"
+            )
+    lost = [i for i in range(n) if not alive[i]]
+    if lost:
+        warnings.warn(
+            f"episodes {lost} (seeds {[seeds[i] for i in lost]}) diverged and were cut", stacklevel=2
+        )
+        if diverged is not None:
+            diverged += lost
+    return EpisodeBatch(
+        obs=obs, achieved_goal=achieved, desired_goal=desired, action=actions, is_success=success
+    )
+
+
+def env_dims_of_vector(envs: gym.vector.VectorEnv) -> EnvDims:
+    """env_dims of one world of a vector env."""
+    single = envs.single_observation_space
+    return EnvDims(
+        obs=int(np.prod(single["observation"].shape)),
+        goal=int(np.prod(single["desired_goal"].shape)),
+        action=int(np.prod(envs.single_action_space.shape)),
+    )

@@ -22,7 +22,13 @@ PARAMS_FILE = "params.json"
 RESUME_MAY_CHANGE = ("n_epochs", "device", "torch_threads", "n_test_envs")
 """Config fields a resumed run may set differently from the run it continues."""
 
-FIELDS_ADDED_LATER = {"precision": "fp32", "overlap_collection": False, "n_test_envs": 1, "fused_adam": False}
+FIELDS_ADDED_LATER = {
+    "precision": "fp32",
+    "overlap_collection": False,
+    "n_test_envs": 1,
+    "fused_adam": False,
+    "backend": "cpu",
+}
 """Config fields that params.json files written before them lack, with the value such a run ran with."""
 
 

@@ -11,7 +11,7 @@ import gymnasium as gym
 import numpy as np
 import torch
 
-from dynacloth.agents.agent import DDPGAgent
+from dynacloth.agents.agent import DDPGAgent, resolve_device
 from dynacloth.agents.config import DDPGConfig
 from dynacloth.replay.buffer import EpisodeReplayBuffer
 from dynacloth.replay.demos import load_demos, save_demos
@@ -94,11 +94,15 @@ def _train_locked(
     if config.torch_threads is not None:
         torch.set_num_threads(config.torch_threads)
     torch.manual_seed(config.seed)
-    envs = [gym.make(env_id, **env_kwargs) for _ in range(max(config.n_rollout_envs, config.n_test_envs))]
+    cpu_envs = 1 if config.backend == "warp" else max(config.n_rollout_envs, config.n_test_envs)
+    envs = [gym.make(env_id, **env_kwargs) for _ in range(cpu_envs)]
     logger: RunLogger | None = None
     trainer: Trainer | None = None
     try:
         trainer = build_trainer(config, envs, demo_batch)
+        if config.backend == "warp":
+            trainer.rollout_vector = warp_vector_env(env_id, config.n_rollout_envs, config.device, env_kwargs)
+            trainer.test_vector = warp_vector_env(env_id, config.n_test_envs, config.device, env_kwargs)
         if resuming:
             start, best = restore_checkpoint(run_dir, trainer.agent, trainer.buffer, trainer.rngs)
             truncate_progress(run_dir / PROGRESS_FILE, keep_epochs=start)
@@ -127,6 +131,9 @@ def _train_locked(
     finally:
         if trainer is not None:
             trainer.close()
+            for vector in (trainer.rollout_vector, trainer.test_vector):
+                if vector is not None:
+                    vector.close()
         for env in envs:
             env.close()
         if logger is not None:
@@ -154,6 +161,24 @@ def _run_epochs(
     finally:
         progress.close()
     return best
+
+
+def warp_vector_env(
+    env_id: str, n_worlds: int, device: str, env_kwargs: dict[str, Any]
+) -> gym.vector.VectorEnv:
+    """A warp-backend vector env of env_id (NumPy outputs, for the rollouts) on the learner's device."""
+    from dynacloth.envs.vector import make_vector_env
+
+    kwargs = dict(env_kwargs)
+    return make_vector_env(
+        env_id,
+        n_worlds,
+        backend="warp",
+        device=str(resolve_device(device)),
+        numpy=True,
+        max_episode_steps=kwargs.pop("max_episode_steps", None),
+        **kwargs,
+    )
 
 
 def build_trainer(config: DDPGConfig, envs: list[gym.Env], demos: EpisodeBatch | None) -> Trainer:
