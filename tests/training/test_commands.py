@@ -162,3 +162,14 @@ def test_set_overrides_reach_the_config_and_bad_ones_are_refused(tmp_path, capsy
     assert run(["train", "--task", ENV_ID, "--out", str(tmp_path / "r"), "--set", "gamma=2"]) == 2
     assert "DDPGConfig.gamma must be in (0, 1)" in capsys.readouterr().err
     assert not (tmp_path / "r" / "checkpoint.pt").exists()
+
+
+def test_the_warp_backend_turns_overlapped_collection_off_unless_set():
+    argv = ["train", "--task", "t", "--out", "r"]
+    assert commands.config_from_args(parse(argv)).backend == "cpu"
+    config = commands.config_from_args(parse([*argv, "--backend", "warp", "--n-rollout-envs", "64"]))
+    assert (config.backend, config.overlap_collection, config.n_rollout_envs) == ("warp", False, 64)
+    with pytest.raises(ValueError, match="overlap_collection must be False with backend='warp'"):
+        commands.config_from_args(parse([*argv, "--backend", "warp", "--set", "overlap_collection=true"]))
+    with pytest.raises(SystemExit):
+        parse([*argv, "--backend", "jax"])
