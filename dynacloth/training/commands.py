@@ -43,7 +43,7 @@ def add_train_parser(subparsers: Any) -> argparse.ArgumentParser:
         "--backend",
         choices=BACKENDS,
         default=DDPGConfig.backend,
-        help="simulation backend: cpu (MuJoCo) or warp (MuJoCo Warp on --device; turns overlap_collection off)",
+        help="simulation: cpu (MuJoCo) or warp (MuJoCo Warp on --device; turns overlap_collection off)",
     )
     parser.add_argument(
         "--torch-threads", type=int, default=DDPGConfig.torch_threads, help="torch CPU threads"

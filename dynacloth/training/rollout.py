@@ -83,11 +83,7 @@ def run_episodes(
         raise ValueError(f"{len(seeds)} seeds for {len(envs)} envs")
     dims = env_dims(active[0])
     n = len(active)
-    obs = np.zeros((n, horizon + 1, dims.obs), dtype=np.float32)
-    achieved = np.zeros((n, horizon + 1, dims.goal), dtype=np.float32)
-    desired = np.zeros((n, horizon, dims.goal), dtype=np.float32)
-    actions = np.zeros((n, horizon, dims.action), dtype=np.float32)
-    success = np.zeros((n, horizon), dtype=np.float32)
+    obs, achieved, desired, actions, success = _empty_episodes(n, horizon, dims)
     alive = np.ones(n, dtype=bool)
 
     def record(i: int, t: int, observation: dict[str, np.ndarray]) -> None:
@@ -132,16 +128,8 @@ def run_episodes(
     finally:
         if pool is not None:
             pool.shutdown()
-    lost = [i for i in range(n) if not alive[i]]
-    if lost:
-        warnings.warn(
-            f"episodes {lost} (seeds {[seeds[i] for i in lost]}) diverged and were cut", stacklevel=2
-        )
-        if diverged is not None:
-            diverged += lost
-    return EpisodeBatch(
-        obs=obs, achieved_goal=achieved, desired_goal=desired, action=actions, is_success=success
-    )
+    _report_cut(alive, seeds, diverged)
+    return EpisodeBatch(obs, achieved, desired, actions, success)
 
 
 def run_vector_episodes(
@@ -161,11 +149,7 @@ def run_vector_episodes(
     dims = env_dims_of_vector(envs)
     world_seeds = [int(s) for s in seeds] + [int(seeds[-1])] * (envs.num_envs - n)
     observation, _ = envs.reset(seed=world_seeds)
-    obs = np.zeros((n, horizon + 1, dims.obs), dtype=np.float32)
-    achieved = np.zeros((n, horizon + 1, dims.goal), dtype=np.float32)
-    desired = np.zeros((n, horizon, dims.goal), dtype=np.float32)
-    actions = np.zeros((n, horizon, dims.action), dtype=np.float32)
-    success = np.zeros((n, horizon), dtype=np.float32)
+    obs, achieved, desired, actions, success = _empty_episodes(n, horizon, dims)
     alive = np.ones(n, dtype=bool)
     obs[:, 0], achieved[:, 0] = observation["observation"][:n], observation["achieved_goal"][:n]
     batch_actions = np.zeros(envs.action_space.shape, dtype=np.float32)
@@ -186,16 +170,8 @@ def run_vector_episodes(
             raise RuntimeError(
                 f"episode ended at step {t + 1} of {horizon}; the agent needs fixed-horizon episodes"
             )
-    lost = [i for i in range(n) if not alive[i]]
-    if lost:
-        warnings.warn(
-            f"episodes {lost} (seeds {[seeds[i] for i in lost]}) diverged and were cut", stacklevel=2
-        )
-        if diverged is not None:
-            diverged += lost
-    return EpisodeBatch(
-        obs=obs, achieved_goal=achieved, desired_goal=desired, action=actions, is_success=success
-    )
+    _report_cut(alive, seeds, diverged)
+    return EpisodeBatch(obs, achieved, desired, actions, success)
 
 
 def env_dims_of_vector(envs: gym.vector.VectorEnv) -> EnvDims:
@@ -206,3 +182,25 @@ def env_dims_of_vector(envs: gym.vector.VectorEnv) -> EnvDims:
         goal=int(np.prod(single["desired_goal"].shape)),
         action=int(np.prod(envs.single_action_space.shape)),
     )
+
+
+def _empty_episodes(n: int, horizon: int, dims: EnvDims) -> EpisodeBatch:
+    """Zeroed float32 arrays for n episodes of T steps (T + 1 observations)."""
+    return EpisodeBatch(
+        obs=np.zeros((n, horizon + 1, dims.obs), dtype=np.float32),
+        achieved_goal=np.zeros((n, horizon + 1, dims.goal), dtype=np.float32),
+        desired_goal=np.zeros((n, horizon, dims.goal), dtype=np.float32),
+        action=np.zeros((n, horizon, dims.action), dtype=np.float32),
+        is_success=np.zeros((n, horizon), dtype=np.float32),
+    )
+
+
+def _report_cut(alive: np.ndarray, seeds: Sequence[int], diverged: list[int] | None) -> None:
+    """Warn about the episodes that diverged, and append their indices to ``diverged``."""
+    lost = [i for i in range(len(alive)) if not alive[i]]
+    if lost:
+        warnings.warn(
+            f"episodes {lost} (seeds {[seeds[i] for i in lost]}) diverged and were cut", stacklevel=3
+        )
+        if diverged is not None:
+            diverged += lost
