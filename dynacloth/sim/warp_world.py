@@ -13,6 +13,7 @@ Worlds are put into a start state by copying it from a CPU :class:`ClothWorld` t
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass
 
 import mujoco
@@ -143,6 +144,12 @@ class WarpClothWorlds:
             self._high = wp.zeros(n_worlds, dtype=wp.vec3)
             self._gripper_mocap = wp.array(index.gripper_mocap.astype(np.int32), dtype=int)
         self._graph: wp.Graph | None = None
+        self._use_graph = self.device.is_cuda
+        # On a GPU, Warp launches go on torch's current stream, so that the torch operations on the
+        # shared arrays (grasps, resets, observations) and the physics are ordered without syncs.
+        self._stream = None
+        if self.device.is_cuda:
+            self._stream = wp.stream_from_torch(torch.cuda.current_stream(torch.device(str(self.device))))
         tensor = self._tensor
         self.qpos, self.qvel = tensor(self.data.qpos), tensor(self.data.qvel)
         self.xpos, self.mocap_pos = tensor(self.data.xpos), tensor(self.data.mocap_pos)
@@ -230,12 +237,16 @@ class WarpClothWorlds:
         n_grippers, 3) m/s, clipped to each world's workspace box."""
         start = self.gripper_positions()
         self._tensor(self._command).copy_(velocity.to(torch.float32))
-        if self.device.is_cuda:
-            if self._graph is None:
-                with wp.ScopedCapture(device=self.device) as capture:
+        if self._use_graph and self._graph is None:
+            try:
+                with wp.ScopedCapture(device=self.device, stream=self._stream) as capture:
                     self._substeps()
                 self._graph = capture.graph
-            wp.capture_launch(self._graph)
+            except Exception as error:  # noqa: BLE001 - stepping without a graph is slower, not wrong
+                warnings.warn(f"CUDA graph capture failed ({error}); stepping without a graph", stacklevel=2)
+                self._use_graph = False
+        if self._graph is not None:
+            wp.capture_launch(self._graph, stream=self._stream)
         else:
             self._substeps()
         self._gripper_velocity = (self.gripper_positions() - start) / self.config.physics.control_dt
@@ -244,7 +255,7 @@ class WarpClothWorlds:
         physics = self.config.physics
         response_time = self.config.gripper.response_time
         blend = 1.0 if response_time == 0 else -math.expm1(-physics.timestep / response_time)
-        with wp.ScopedDevice(self.device):
+        with wp.ScopedDevice(self.device), wp.ScopedStream(self._stream, sync_enter=False):
             for _ in range(physics.substeps):
                 wp.launch(
                     _move_grippers,
