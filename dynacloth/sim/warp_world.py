@@ -126,10 +126,9 @@ class WarpClothWorlds:
         self.n_worlds = n_worlds
         self.n_grippers = n_grippers
         self.device = wp.get_device(device)
-        self._host_model = model
         with wp.ScopedDevice(self.device):
             self.model = mjw.put_model(model)
-            # Overflows are reported per world through data.overflow (see unstable_reasons), not printed.
+            # Overflows are reported per world through data.overflow (see unstable()), not printed.
             self.model.opt.warn_overflow = 0
             self.data = mjw.put_data(
                 model,
