@@ -82,8 +82,6 @@ class WarpClothVectorEnv(gym.vector.VectorEnv):
         dev = self.worlds.qpos.device
         self.device = dev
         self._rngs: list[np.random.Generator | None] = [None] * num_envs
-        goal_dim = template.observation_space["desired_goal"].shape[0]
-        self._goal = torch.zeros((num_envs, goal_dim), dtype=torch.float64, device=dev)
         self._steps = torch.zeros(num_envs, dtype=torch.long, device=dev)
         self._autoreset = torch.zeros(num_envs, dtype=torch.bool, device=dev)
         self._observed = torch.as_tensor(template.observed_nodes, device=dev)
@@ -211,7 +209,6 @@ class WarpClothVectorEnv(gym.vector.VectorEnv):
             self._obs[key][rows] = torch.as_tensor(
                 np.stack([o[key] for o in observations]), device=self.device
             )
-        self._goal[rows] = self._obs["desired_goal"][rows]
         self._steps[rows] = 0
 
     def _observe(self) -> Batch:
@@ -228,7 +225,11 @@ class WarpClothVectorEnv(gym.vector.VectorEnv):
             dim=1,
         )
         achieved = worlds.node_positions(self._goal_nodes).flatten(1)
-        return {"observation": observation, "achieved_goal": achieved, "desired_goal": self._goal.clone()}
+        return {
+            "observation": observation,
+            "achieved_goal": achieved,
+            "desired_goal": self._obs["desired_goal"].clone(),
+        }
 
     def _observations(self) -> Batch:
         """A copy of the current observations: later resets write into the env's own."""
