@@ -105,7 +105,8 @@ def record_demos(n_episodes: int, seed: int, noise: float = 0.1) -> EpisodeBatch
 def tiny_config(**overrides: Any) -> DDPGConfig:
     """A DDPGConfig sized for PointReach: small networks and batches, short epochs (2 envs x 10 cycles).
 
-    Serial collection unless asked: a collector process costs seconds to start, more than such a run."""
+    Serial collection and tests unless asked: a collector or tester process costs seconds to start,
+    more than such a run."""
     values: dict[str, Any] = {
         "method": "ddpg-her",
         "hidden_layers": 2,
@@ -120,6 +121,7 @@ def tiny_config(**overrides: Any) -> DDPGConfig:
         "n_test_rollouts": 10,
         "torch_threads": 1,
         "overlap_collection": False,
+        "overlap_test": False,
     }
     values.update(overrides)
     return DDPGConfig(**values)

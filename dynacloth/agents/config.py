@@ -103,6 +103,13 @@ class DDPGConfig:
     authors'. Deterministic either way: the copy is taken at a fixed point of the schedule, exploration
     noise has its own generator, and episodes enter the replay buffer and the normalisers in cycle
     order, after the updates they overlapped."""
+    overlap_test: bool = True
+    """Play epoch e's test episodes in a child process of their own, on one core (n_test_envs in
+    lockstep, stepped one after another), while epoch e + 1 trains, with a copy of the policy and
+    critic taken when epoch e ends. What is learnt is the same either way (test episodes feed nothing
+    back), and so are the test results and the best policy; only when they are written changes: epoch
+    e's progress.csv row and policy files are written during epoch e + 1, and a resume replays a test
+    its checkpoint was still waiting for."""
     backend: str = "cpu"
     """Simulation backend of the training and test episodes. ``cpu``: MuJoCo envs (gym.make), one
     thread each. ``warp``: one MuJoCo Warp vector env of n_rollout_envs worlds for training and one of
@@ -251,6 +258,12 @@ def _check_values(c: DDPGConfig) -> None:
         "overlap_collection",
         "False with backend='warp' (its worlds are stepped in the learner's process)",
         c.overlap_collection,
+    )
+    _require(
+        c.backend == "cpu" or not c.overlap_test,
+        "overlap_test",
+        "False with backend='warp' (its worlds are stepped in the learner's process)",
+        c.overlap_test,
     )
     _require(c.precision in PRECISIONS, "precision", f"one of {list(PRECISIONS)}", c.precision)
     _require(c.seed >= 0, "seed", "non-negative", c.seed)

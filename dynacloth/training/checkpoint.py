@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 import torch
@@ -48,12 +48,16 @@ def save_checkpoint(
     buffer: EpisodeReplayBuffer,
     rngs: dict[str, np.random.Generator],
     best_success_rate: float,
+    untested_row: dict[str, float] | None = None,
 ) -> None:
-    """Everything needed to continue after `epoch` completed epochs as if never stopped."""
+    """Everything needed to continue after `epoch` completed epochs as if never stopped. untested_row:
+    the last epoch's progress.csv fields but for its test, when that test is still running
+    (overlap_test); best_success_rate then counts the epochs before it."""
     state = {
         "format_version": FORMAT_VERSION,
         "epoch": epoch,
         "best_success_rate": best_success_rate,
+        "untested_row": untested_row,
         "agent": agent.state_dict(),
         "buffer": _buffer_state(buffer),
         "numpy_rngs": {name: rng.bit_generator.state for name, rng in rngs.items()},
@@ -62,13 +66,21 @@ def save_checkpoint(
     atomic_torch_save(state, run_dir / CHECKPOINT_FILE)
 
 
+class Restored(NamedTuple):
+    epoch: int
+    """Completed epochs."""
+    best_success_rate: float
+    untested_row: dict[str, float] | None
+    """See save_checkpoint (None in checkpoints written before it existed)."""
+
+
 def restore_checkpoint(
     run_dir: Path,
     agent: DDPGAgent,
     buffer: EpisodeReplayBuffer,
     rngs: dict[str, np.random.Generator],
-) -> tuple[int, float]:
-    """Load run_dir's checkpoint into the given objects; return (completed epochs, best success rate)."""
+) -> Restored:
+    """Load run_dir's checkpoint into the given objects."""
     state = load_torch_file(run_dir / CHECKPOINT_FILE)
     if state.get("format_version") != FORMAT_VERSION:
         raise ValueError(
@@ -79,7 +91,7 @@ def restore_checkpoint(
     for name, rng in rngs.items():
         rng.bit_generator.state = state["numpy_rngs"][name]
     torch.set_rng_state(state["torch_rng"])
-    return int(state["epoch"]), float(state["best_success_rate"])
+    return Restored(int(state["epoch"]), float(state["best_success_rate"]), state.get("untested_row"))
 
 
 def save_policy(path: Path, agent: DDPGAgent, epoch: int, test_success_rate: float) -> None:

@@ -44,8 +44,8 @@ class CollectorReply(NamedTuple):
     episodes: EpisodeBatch
     diverged: list[int]
     """Indices of the episodes that diverged."""
-    rng_state: dict[str, Any]
-    """The exploration generator's state after the episodes."""
+    rng_state: dict[str, Any] | None
+    """The exploration generator's state after the episodes (None for noise-free episodes)."""
     seconds: float
     """Wall seconds the child spent on the request."""
     cpu_seconds: float
@@ -53,18 +53,29 @@ class CollectorReply(NamedTuple):
 
 
 class CollectorProcess:
-    """A child process with its own envs, made from env_spec (the registered env with its make-time
-    kwargs, without wrappers added later), that plays exploring episodes on request.
+    """A child process with n_envs envs of its own (default: config.n_rollout_envs), made from env_spec
+    (the registered env with its make-time kwargs, without wrappers added later), that plays episodes on
+    request, len(envs) at a time in lockstep (threads: one thread per env, else one after another):
+    exploring ones, or noise-free ones for a test (DDPGConfig.overlap_test).
 
     One request is in flight at a time: submit(), then result()."""
 
-    def __init__(self, env_spec: gym.envs.registration.EnvSpec, config: DDPGConfig, dims: EnvDims) -> None:
+    def __init__(
+        self,
+        env_spec: gym.envs.registration.EnvSpec,
+        config: DDPGConfig,
+        dims: EnvDims,
+        n_envs: int | None = None,
+        name: str = "dynacloth-collector",
+        threads: bool = True,
+    ) -> None:
         context = multiprocessing.get_context("spawn")  # fork is unsafe with torch's and MuJoCo's state
         self._connection, child = context.Pipe()
+        n_envs = config.n_rollout_envs if n_envs is None else n_envs
         self._process = context.Process(
             target=_serve,
-            args=(child, env_spec, config.to_dict(), tuple(dims)),
-            name="dynacloth-collector",
+            args=(child, env_spec, config.to_dict(), tuple(dims), n_envs, threads),
+            name=name,
             daemon=True,
         )
         self._process.start()
@@ -87,11 +98,19 @@ class CollectorProcess:
             raise RuntimeError(f"the collector process failed:\n{payload}")
         return payload
 
-    def submit(self, policy: PolicyArrays, seeds: list[int], rng_state: dict[str, Any], horizon: int) -> None:
+    def submit(
+        self, policy: PolicyArrays, seeds: list[int], rng_state: dict[str, Any] | None, horizon: int
+    ) -> None:
+        """Play one episode per seed, len(envs) at a time: exploring with a generator in rng_state, or
+        noise-free (agent.act) with rng_state None."""
         if self._pending:
             raise RuntimeError("the collector already has a request in flight")
         self._connection.send((policy, [int(s) for s in seeds], rng_state, horizon))
         self._pending = True
+
+    def ready(self) -> bool:
+        """Whether result() would return without waiting (a request is in flight and answered)."""
+        return self._pending and self._connection.poll()
 
     def result(self) -> CollectorReply:
         if not self._pending:
@@ -115,18 +134,24 @@ class CollectorProcess:
 
 
 def _serve(
-    connection: Connection, env_spec: gym.envs.registration.EnvSpec, config: dict[str, Any], dims: tuple
+    connection: Connection,
+    env_spec: gym.envs.registration.EnvSpec,
+    config: dict[str, Any],
+    dims: tuple,
+    n_envs: int,
+    threads: bool,
 ) -> None:
     """The child's loop: one reply per request until it receives None or the parent goes away."""
     import torch
 
+    from dynacloth.replay.episode import concatenate_episodes
     from dynacloth.training.rollout import run_episodes
 
     try:
         agent_config = DDPGConfig.from_dict(config)
         torch.set_num_threads(1)
         agent = DDPGAgent(agent_config, EnvDims(*dims))
-        envs = [gym.make(env_spec) for _ in range(agent_config.n_rollout_envs)]
+        envs = [gym.make(env_spec) for _ in range(n_envs)]
         setup_error = None
     except Exception:  # noqa: BLE001 - every request is answered with it, so the parent raises it
         envs, setup_error = [], traceback.format_exc()
@@ -148,13 +173,24 @@ def _serve(
                 agent.load_policy_state_dict(
                     {part: {k: torch.from_numpy(v) for k, v in s.items()} for part, s in policy.items()}
                 )
-                rng.bit_generator.state = rng_state
+                if rng_state is None:
+                    policy_fn = agent.act
+                else:
+                    rng.bit_generator.state = rng_state
+                    policy_fn = lambda o, g: agent.explore(o, g, rng)  # noqa: E731
                 diverged: list[int] = []
-                episodes = run_episodes(
-                    envs, lambda o, g: agent.explore(o, g, rng), seeds, horizon, diverged=diverged
-                )
+                batches = []
+                for first in range(0, len(seeds), len(envs)):
+                    cut: list[int] = []
+                    group = seeds[first : first + len(envs)]
+                    batches.append(
+                        run_episodes(envs, policy_fn, group, horizon, diverged=cut, threads=threads)
+                    )
+                    diverged += [first + i for i in cut]
+                episodes = concatenate_episodes(batches)
                 seconds, cpu_seconds = time.perf_counter() - start, time.process_time() - cpu_start
-                reply = (tuple(episodes), diverged, rng.bit_generator.state, seconds, cpu_seconds)
+                new_state = None if rng_state is None else rng.bit_generator.state
+                reply = (tuple(episodes), diverged, new_state, seconds, cpu_seconds)
                 connection.send(("ok", reply))
             except Exception:  # noqa: BLE001 - the parent re-raises it with this traceback
                 connection.send(("error", traceback.format_exc()))

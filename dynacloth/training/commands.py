@@ -43,7 +43,7 @@ def add_train_parser(subparsers: Any) -> argparse.ArgumentParser:
         "--backend",
         choices=BACKENDS,
         default=DDPGConfig.backend,
-        help="simulation: cpu (MuJoCo) or warp (MuJoCo Warp on --device; turns overlap_collection off)",
+        help="simulation: cpu (MuJoCo) or warp (MuJoCo Warp on --device; turns both overlaps off)",
     )
     parser.add_argument(
         "--torch-threads", type=int, default=DDPGConfig.torch_threads, help="torch CPU threads"
@@ -148,7 +148,7 @@ def config_from_args(args: argparse.Namespace) -> DDPGConfig:
         "backend": getattr(args, "backend", DDPGConfig.backend),
     }
     if named["backend"] == "warp":  # the warp worlds are stepped in the learner's process
-        named["overlap_collection"] = False
+        named["overlap_collection"] = named["overlap_test"] = False
     return DDPGConfig(**{**named, **parse_overrides(getattr(args, "overrides", []))})
 
 

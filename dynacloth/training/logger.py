@@ -31,8 +31,9 @@ PROGRESS_COLUMNS: tuple[str, ...] = (
 )
 """progress.csv's header; every column but "epoch" is also a TensorBoard tag. The time/ columns but the
 last are wall seconds: the epoch's, then the busy time of collecting, learning and testing within it
-(collecting and learning overlap with DDPGConfig.overlap_collection). time/cpu_s is the epoch's CPU
-time, of the training process (all its threads) and of the collector process. A run resumed from an
+(collecting and learning overlap with DDPGConfig.overlap_collection; with overlap_test, the test runs
+during the next epoch and time/epoch_s leaves it out). time/cpu_s is the epoch's CPU time, of the
+training process (all its threads), the collector process and the tester process. A run resumed from an
 older progress.csv keeps its rows, with the columns it lacked left empty."""
 
 

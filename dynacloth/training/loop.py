@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import math
 import time
@@ -17,6 +18,7 @@ from dynacloth.replay.buffer import EpisodeReplayBuffer
 from dynacloth.replay.episode import EpisodeBatch, concatenate_episodes
 from dynacloth.replay.her import RewardFn, TransitionBatch, concatenate_transitions, sample_her_transitions
 from dynacloth.training.collector import CollectorProcess, policy_arrays
+from dynacloth.training.logger import PROGRESS_COLUMNS
 from dynacloth.training.rollout import (
     TEST_STREAM,
     TRAIN_STREAM,
@@ -26,6 +28,8 @@ from dynacloth.training.rollout import (
 )
 
 BUSY_PARTS = ("collect", "learn", "test")
+TEST_COLUMNS = ("test/success_rate", "test/mean_q", "time/test_s", "time/cpu_s")
+"""What a test adds to its epoch's row (time/cpu_s: added to the training's)."""
 
 
 @dataclass
@@ -55,23 +59,32 @@ class Trainer:
     """With backend='warp': the vector env whose n_rollout_envs worlds play the training episodes."""
     test_vector: gym.vector.VectorEnv | None = None
     """With backend='warp': the vector env whose worlds play the test episodes, as many at a time."""
+    tester: CollectorProcess | None = None
+    """The child process that plays test episodes with overlap_test; started by the first submit_test(),
+    stopped by close()."""
+    tested_agent: DDPGAgent | None = None
+    """With overlap_test: the copy of the agent (policy and critic) that the test in flight plays and
+    scores; the learner's agent moves on meanwhile."""
+
+    def _child_spec(self) -> gym.envs.registration.EnvSpec:
+        spec = self.envs[0].spec
+        if spec is None:
+            raise ValueError("overlap_collection and overlap_test need envs made by gym.make (with a spec)")
+        # The registered env with its make-time kwargs; wrappers added after make are not remade.
+        return dataclasses.replace(spec, additional_wrappers=())
 
     def start_collector(self) -> CollectorProcess:
         """The collector process, started on first use (its set-up then overlaps the first updates)."""
         if self.collector is None:
-            spec = self.envs[0].spec
-            if spec is None:
-                raise ValueError("overlap_collection needs envs made by gym.make (they have a spec)")
-            # The registered env with its make-time kwargs; wrappers added after make are not remade.
-            spec = dataclasses.replace(spec, additional_wrappers=())
-            self.collector = CollectorProcess(spec, self.config, self.agent.dims)
+            self.collector = CollectorProcess(self._child_spec(), self.config, self.agent.dims)
         return self.collector
 
     def close(self) -> None:
-        """Stop the collector process, if one was started."""
-        if self.collector is not None:
-            self.collector.close()
-            self.collector = None
+        """Stop the collector and tester processes, if they were started."""
+        for child in (self.collector, self.tester):
+            if child is not None:
+                child.close()
+        self.collector = self.tester = None
 
     def update_normalisers(self, episodes: EpisodeBatch) -> None:
         """Update obs/goal statistics from HER-relabelled transitions of episodes (as they are sampled)."""
@@ -136,11 +149,17 @@ class Trainer:
         self.busy_seconds["learn"] += time.perf_counter() - start
         return stats
 
-    def test(self, first_episode: int) -> EpisodeBatch:
-        """n_test_rollouts noise-free episodes, in groups of at most n_test_envs (and len(envs))."""
+    def test_seeds(self, epoch: int) -> list[int]:
+        """Reset seeds of epoch `epoch`'s test episodes."""
+        first = epoch * self.config.n_test_rollouts
+        indices = range(first, first + self.config.n_test_rollouts)
+        return [episode_seed(self.config.seed, TEST_STREAM, i) for i in indices]
+
+    def test(self, epoch: int) -> EpisodeBatch:
+        """Epoch `epoch`'s n_test_rollouts noise-free episodes, here, in groups of at most n_test_envs
+        (and len(envs))."""
         start = time.perf_counter()
-        indices = range(first_episode, first_episode + self.config.n_test_rollouts)
-        seeds = [episode_seed(self.config.seed, TEST_STREAM, i) for i in indices]
+        seeds = self.test_seeds(epoch)
         if self.test_vector is not None:
             width = self.test_vector.num_envs
             groups = [seeds[i : i + width] for i in range(0, len(seeds), width)]
@@ -197,28 +216,63 @@ class Trainer:
                 on_cycle(cycle)
         return train_success, stats
 
-    def run_epoch(self, epoch: int, on_cycle: Callable[[int], None] | None = None) -> dict[str, float]:
-        """Epoch `epoch` (0-based) of the schedule; returns its progress.csv row.
+    def test_here(self, epoch: int) -> dict[str, float]:
+        """Epoch `epoch`'s test, played now by the current agent: its TEST_COLUMNS."""
+        start, cpu_start = time.perf_counter(), time.process_time()
+        tested = self.test(epoch)
+        fields = _test_scores(tested, self.agent)
+        return {
+            **fields,
+            "time/test_s": time.perf_counter() - start,
+            "time/cpu_s": time.process_time() - cpu_start,
+        }
 
-        on_cycle(cycle) is called after each cycle (0-based) has collected its episodes and learnt, before
-        the epoch's test episodes; it only observes (a progress bar), so it cannot change the results."""
+    def submit_test(self, epoch: int) -> None:
+        """Start epoch `epoch`'s test in the tester process (overlap_test), played by a copy of the agent
+        as it is now; finish_test() waits for it."""
+        if self.tester is None:
+            # As wide as test() plays (a batch's width changes the policy's rounding), on one core.
+            width = min(len(self.envs), self.config.n_test_envs)
+            self.tester = CollectorProcess(
+                self._child_spec(), self.config, self.agent.dims, width, "dynacloth-tester", threads=False
+            )
+        if self.tested_agent is None:
+            self.tested_agent = copy.deepcopy(self.agent)  # a copy draws no random numbers
+        self.tested_agent.load_policy_state_dict(self.agent.policy_state_dict())
+        self.tested_agent.critic.load_state_dict(self.agent.critic.state_dict())
+        self.tester.submit(policy_arrays(self.tested_agent), self.test_seeds(epoch), None, self.horizon)
+
+    def test_ready(self) -> bool:
+        """Whether a submitted test has finished (finish_test() would not wait)."""
+        return self.tester is not None and self.tester.ready()
+
+    def finish_test(self) -> tuple[dict[str, float], DDPGAgent]:
+        """Wait for the submitted test: its TEST_COLUMNS, and the agent copy that played it."""
+        if self.tester is None or self.tested_agent is None:
+            raise RuntimeError("no test was submitted")
+        reply = self.tester.result()
+        fields = _test_scores(reply.episodes, self.tested_agent)
+        return {**fields, "time/test_s": reply.seconds, "time/cpu_s": reply.cpu_seconds}, self.tested_agent
+
+    def run_epoch(self, epoch: int, on_cycle: Callable[[int], None] | None = None) -> dict[str, float]:
+        """Epoch `epoch`'s training, then its test here: its whole progress.csv row."""
+        return epoch_row(self.train_epoch(epoch, on_cycle), self.test_here(epoch), test_overlapped=False)
+
+    def train_epoch(self, epoch: int, on_cycle: Callable[[int], None] | None = None) -> dict[str, float]:
+        """Epoch `epoch` (0-based) of the schedule without its test; returns its progress.csv row but
+        for TEST_COLUMNS (time/cpu_s: the training's alone).
+
+        on_cycle(cycle) is called after each cycle (0-based) has collected its episodes and learnt; it
+        cannot change what is learnt (a progress bar, or finishing an earlier epoch's test)."""
         c = self.config
         start, cpu_start = time.perf_counter(), time.process_time()
         self.busy_seconds = dict.fromkeys(self.busy_seconds, 0.0)
         self.collector_cpu_seconds = 0.0
         train_success, stats = self.run_cycles(epoch, on_cycle)
-        tested = self.test(epoch * c.n_test_rollouts)
-        test_q = self.agent.q_value(
-            tested.obs[:, :-1].reshape(-1, tested.obs.shape[-1]),
-            tested.desired_goal.reshape(-1, tested.desired_goal.shape[-1]),
-            tested.action.reshape(-1, tested.action.shape[-1]),
-        )
         episodes_done = (epoch + 1) * c.n_cycles * c.n_rollout_envs
         return {
             "epoch": epoch,
-            "test/success_rate": float(tested.is_success[:, -1].mean(dtype=np.float64)),
             "train/success_rate": float(np.concatenate(train_success).mean(dtype=np.float64)),
-            "test/mean_q": float(test_q.mean()),
             "train/mean_q": _mean(s.mean_q for s in stats),
             "losses/actor": _mean(s.actor_loss for s in stats),
             "losses/critic": _mean(s.critic_loss for s in stats),
@@ -227,11 +281,32 @@ class Trainer:
             "time/epoch_s": time.perf_counter() - start,
             "time/collect_s": self.busy_seconds["collect"],
             "time/learn_s": self.busy_seconds["learn"],
-            "time/test_s": self.busy_seconds["test"],
             "time/cpu_s": time.process_time() - cpu_start + self.collector_cpu_seconds,
             "total/env_steps": episodes_done * self.horizon,
             "total/episodes": episodes_done,
         }
+
+
+def epoch_row(training: dict[str, float], test: dict[str, float], test_overlapped: bool) -> dict[str, float]:
+    """An epoch's progress.csv row from train_epoch()'s fields and its test's TEST_COLUMNS. time/epoch_s
+    includes the test's wall time unless the test overlapped the next epoch (overlap_test)."""
+    row = {**training, **test, "time/cpu_s": training["time/cpu_s"] + test["time/cpu_s"]}
+    if not test_overlapped:
+        row["time/epoch_s"] += test["time/test_s"]
+    return {name: row[name] for name in PROGRESS_COLUMNS}
+
+
+def _test_scores(tested: EpisodeBatch, agent: DDPGAgent) -> dict[str, float]:
+    """Test success (at the final step) and the agent's mean Q over the test episodes' steps."""
+    test_q = agent.q_value(
+        tested.obs[:, :-1].reshape(-1, tested.obs.shape[-1]),
+        tested.desired_goal.reshape(-1, tested.desired_goal.shape[-1]),
+        tested.action.reshape(-1, tested.action.shape[-1]),
+    )
+    return {
+        "test/success_rate": float(tested.is_success[:, -1].mean(dtype=np.float64)),
+        "test/mean_q": float(test_q.mean()),
+    }
 
 
 def _mean(values: Iterable[float]) -> float:

@@ -25,6 +25,7 @@ class TrainingProgress:
     ) -> None:
         self._config = config
         self._epoch = start_epoch
+        self._cycles_done = 0
         self._success: float | None = None
         self._best = best
         self.bar = tqdm(
@@ -36,24 +37,27 @@ class TrainingProgress:
             file=file,
             mininterval=mininterval,
         )
-        self._show(cycles_done=0, refresh=True)
+        self._show(refresh=True)
 
     def cycle_done(self, epoch: int, cycle: int) -> None:
         """Cycle `cycle` (0-based) of epoch `epoch` has collected its episodes and made its updates."""
-        self._epoch = epoch
-        self._show(cycles_done=cycle + 1, refresh=False)
+        self._epoch, self._cycles_done = epoch, cycle + 1
+        self._show(refresh=False)
         self.bar.update(1)  # redraws, at most every mininterval seconds
 
     def epoch_done(self, epoch: int, success: float, best: float) -> None:
-        """Epoch `epoch` is tested: show its test success and the best so far."""
-        self._epoch, self._success, self._best = epoch + 1, success, best
-        self._show(cycles_done=0, refresh=True)
+        """Epoch `epoch` is tested: show its test success and the best so far. With overlap_test that
+        happens while a later epoch trains, whose place the bar keeps."""
+        self._success, self._best = success, best
+        if epoch + 1 > self._epoch:
+            self._epoch, self._cycles_done = epoch + 1, 0
+        self._show(refresh=True)
 
     def close(self) -> None:
         self.bar.close()
 
-    def _show(self, cycles_done: int, refresh: bool) -> None:
-        c = self._config
+    def _show(self, refresh: bool) -> None:
+        c, cycles_done = self._config, self._cycles_done
         cycles = self._epoch * c.n_cycles + cycles_done
         postfix = {
             "epoch": f"{min(self._epoch + 1, c.n_epochs)}/{c.n_epochs}",

@@ -67,12 +67,15 @@ def run_episodes(
     frames: list[Any] | None = None,
     diverged: list[int] | None = None,
     frame_every: int = 1,
+    threads: bool = True,
 ) -> EpisodeBatch:
     """One episode on each of the first len(seeds) envs, in lockstep; frames collects envs[0]'s renders:
     after the reset, after every frame_every-th step and after the last step, so 1 + ceil(T / frame_every)
     frames an episode (as dynacloth.demos' FrameSink renders them).
 
-    With several envs, each step runs them on one thread each (MuJoCo releases the GIL while it steps).
+    With several envs, each step runs them on one thread each (MuJoCo releases the GIL while it steps),
+    or one after another with threads=False; the policy sees the same batches either way, so the
+    episodes are the same (a batch's width can change the policy's rounding, its threads cannot).
     An episode whose simulation diverges (``info["sim_unstable"]``) is cut there: its last observation is
     repeated to the horizon, it counts as unsuccessful, and its index is appended to ``diverged``.
     """
@@ -115,12 +118,13 @@ def run_episodes(
         record(i, 0, observation)
     if frames is not None:
         frames.append(active[0].render())
-    pool = ThreadPoolExecutor(max_workers=n) if n > 1 else None
+    pool = ThreadPoolExecutor(max_workers=n) if n > 1 and threads else None
     try:
         for t in range(horizon):
             actions[:, t] = policy(obs[:, t], desired[:, t])
             if pool is None:
-                step(0, t)
+                for i in range(n):
+                    step(i, t)
             else:
                 list(pool.map(step, range(n), [t] * n))
             if frames is not None and ((t + 1) % frame_every == 0 or t + 1 == horizon):

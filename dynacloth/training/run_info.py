@@ -19,7 +19,7 @@ from typing import Any
 from dynacloth.agents.config import DDPGConfig
 
 PARAMS_FILE = "params.json"
-RESUME_MAY_CHANGE = ("n_epochs", "device", "torch_threads", "n_test_envs")
+RESUME_MAY_CHANGE = ("n_epochs", "device", "torch_threads", "n_test_envs", "overlap_test")
 """Config fields a resumed run may set differently from the run it continues."""
 
 FIELDS_ADDED_LATER = {
@@ -28,6 +28,7 @@ FIELDS_ADDED_LATER = {
     "n_test_envs": 1,
     "fused_adam": False,
     "backend": "cpu",
+    "overlap_test": False,
 }
 """Config fields that params.json files written before them lack, with the value such a run ran with."""
 

@@ -25,7 +25,7 @@ from dynacloth.training.checkpoint import (
     save_policy,
 )
 from dynacloth.training.logger import PROGRESS_FILE, RunLogger, read_progress, truncate_progress
-from dynacloth.training.loop import Trainer
+from dynacloth.training.loop import Trainer, epoch_row
 from dynacloth.training.progress import TrainingProgress
 from dynacloth.training.rollout import env_dims, env_horizon, make_reward_fn
 from dynacloth.training.run_info import (
@@ -103,9 +103,14 @@ def _train_locked(
         if config.backend == "warp":
             trainer.rollout_vector = warp_vector_env(env_id, config.n_rollout_envs, config.device, env_kwargs)
             trainer.test_vector = warp_vector_env(env_id, config.n_test_envs, config.device, env_kwargs)
+        untested_row = None
         if resuming:
-            start, best = restore_checkpoint(run_dir, trainer.agent, trainer.buffer, trainer.rngs)
-            truncate_progress(run_dir / PROGRESS_FILE, keep_epochs=start)
+            start, best, untested_row = restore_checkpoint(
+                run_dir, trainer.agent, trainer.buffer, trainer.rngs
+            )
+            # Rows past the checkpoint are work a killed run logged after it; an epoch whose test the
+            # checkpoint was waiting for is tested again below.
+            truncate_progress(run_dir / PROGRESS_FILE, keep_epochs=start - (untested_row is not None))
             if start < config.n_epochs:
                 record_resume(run_dir, config, start, torch.get_num_threads(), trainer.agent.precision)
         else:
@@ -127,7 +132,7 @@ def _train_locked(
                 trainer.agent.precision,
             )
         logger = RunLogger(run_dir)
-        best = _run_epochs(trainer, logger, run_dir, start, best, progress_bar)
+        best = _run_epochs(trainer, logger, run_dir, start, best, untested_row, progress_bar)
     finally:
         if trainer is not None:
             trainer.close()
@@ -142,22 +147,66 @@ def _train_locked(
 
 
 def _run_epochs(
-    trainer: Trainer, logger: RunLogger, run_dir: Path, start: int, best: float, progress_bar: bool
+    trainer: Trainer,
+    logger: RunLogger,
+    run_dir: Path,
+    start: int,
+    best: float,
+    untested_row: dict[str, float] | None,
+    progress_bar: bool,
 ) -> float:
+    """Epochs start.. of the schedule. Files are written in an order that survives a kill at any point:
+    an epoch's CSV row first (a resume drops rows past the checkpoint), its policies next, and the
+    checkpoint of the epochs after it last. With overlap_test, epoch e's test runs during epoch e + 1,
+    and the checkpoint written at the end of epoch e holds e's row without its test (untested_row),
+    which a resume tests again with the checkpoint's agent: the very policy the lost test played."""
     progress = TrainingProgress(trainer.config, start, best, enabled=progress_bar)
+    in_flight: dict[str, float] | None = None  # the training row of the epoch being tested
+
+    def record(
+        training: dict[str, float], test: dict[str, float], agent: DDPGAgent, overlapped: bool
+    ) -> None:
+        nonlocal best
+        metrics = epoch_row(training, test, test_overlapped=overlapped)
+        epoch, success = int(metrics["epoch"]), metrics["test/success_rate"]
+        progress.epoch_done(epoch, success, max(best, success))
+        logger.log_epoch(metrics)
+        save_policy(run_dir / LAST_POLICY_FILE, agent, epoch, success)
+        if success >= best:
+            best = success
+            save_policy(run_dir / BEST_POLICY_FILE, agent, epoch, success)
+
+    def finish_in_flight() -> None:
+        nonlocal in_flight
+        if in_flight is not None:
+            test, agent = trainer.finish_test()
+            training, in_flight = in_flight, None
+            record(training, test, agent, overlapped=True)
+
+    def on_cycle(epoch: int, cycle: int) -> None:
+        progress.cycle_done(epoch, cycle)
+        if in_flight is not None and trainer.test_ready():
+            finish_in_flight()  # only writes files: what is learnt does not wait for it
+
     try:
+        if untested_row is not None:
+            record(untested_row, trainer.test_here(start - 1), trainer.agent, overlapped=True)
         for epoch in range(start, trainer.config.n_epochs):
-            metrics = trainer.run_epoch(epoch, on_cycle=lambda cycle, e=epoch: progress.cycle_done(e, cycle))
-            success = metrics["test/success_rate"]
-            progress.epoch_done(epoch, success, max(best, success))
-            # Order matters for a kill at any point: the CSV row first (a resume drops rows past the
-            # checkpoint), policies next, the checkpoint last.
-            logger.log_epoch(metrics)
-            save_policy(run_dir / LAST_POLICY_FILE, trainer.agent, epoch, success)
-            if success >= best:
-                best = success
-                save_policy(run_dir / BEST_POLICY_FILE, trainer.agent, epoch, success)
-            save_checkpoint(run_dir, epoch + 1, trainer.agent, trainer.buffer, trainer.rngs, best)
+            training = trainer.train_epoch(epoch, on_cycle=lambda cycle, e=epoch: on_cycle(e, cycle))
+            if not trainer.config.overlap_test:
+                record(training, trainer.test_here(epoch), trainer.agent, overlapped=False)
+                save_checkpoint(run_dir, epoch + 1, trainer.agent, trainer.buffer, trainer.rngs, best)
+                continue
+            finish_in_flight()
+            trainer.submit_test(epoch)
+            in_flight = training
+            save_checkpoint(
+                run_dir, epoch + 1, trainer.agent, trainer.buffer, trainer.rngs, best, untested_row=training
+            )
+        if in_flight is not None:  # the last epoch's test: once it is recorded, so is the checkpoint
+            epochs = int(in_flight["epoch"]) + 1
+            finish_in_flight()
+            save_checkpoint(run_dir, epochs, trainer.agent, trainer.buffer, trainer.rngs, best)
     finally:
         progress.close()
     return best

@@ -57,13 +57,14 @@ def test_checkpoint_round_trip(tmp_path):
     agent, buffer, rngs = filled_parts(seed=0)
     rngs["sample"].random(5)
     torch.manual_seed(123)
-    save_checkpoint(tmp_path, 7, agent, buffer, rngs, best_success_rate=0.6)
+    untested = {"epoch": 6, "train/success_rate": 0.25}
+    save_checkpoint(tmp_path, 7, agent, buffer, rngs, best_success_rate=0.6, untested_row=untested)
     expected_torch_draw = torch.rand(3)
     assert not (tmp_path / (CHECKPOINT_FILE + ".tmp")).exists()
 
     other_agent, other_buffer, other_rngs = filled_parts(seed=1)
-    epoch, best = restore_checkpoint(tmp_path, other_agent, other_buffer, other_rngs)
-    assert (epoch, best) == (7, 0.6)
+    restored = restore_checkpoint(tmp_path, other_agent, other_buffer, other_rngs)
+    assert restored == (7, 0.6, untested) and isinstance(restored.untested_row["epoch"], int)
     assert_same_state(agent.state_dict(), other_agent.state_dict())
     for a, b in zip(buffer.episodes(), other_buffer.episodes(), strict=True):
         np.testing.assert_array_equal(a, b)

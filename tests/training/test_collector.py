@@ -39,6 +39,21 @@ def test_the_collector_plays_the_episodes_the_trainer_would(trainer):
     assert seconds > 0 and cpu_seconds > 0
 
 
+def test_a_tester_plays_the_test_episodes_the_trainer_would(trainer):
+    # Two envs without threads, more seeds than envs: played in groups, as overlap_test does.
+    tester = CollectorProcess(trainer._child_spec(), trainer.config, trainer.agent.dims, 2, threads=False)
+    try:
+        tester.submit(policy_arrays(trainer.agent), trainer.test_seeds(3), None, HORIZON)
+        remote, remote_diverged, remote_state, _, _ = tester.result()
+    finally:
+        tester.close()
+    local = trainer.test(3)  # noise-free, two at a time, in this process
+    assert remote.n_episodes == trainer.config.n_test_rollouts
+    for name, array in local._asdict().items():
+        assert np.array_equal(array, getattr(remote, name)), name
+    assert remote_diverged == [] and remote_state is None
+
+
 def test_an_error_in_an_episode_is_raised_with_its_traceback(trainer):
     collector = trainer.start_collector()
     state = trainer.rngs["explore"].bit_generator.state

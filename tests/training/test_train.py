@@ -105,6 +105,62 @@ def test_resume_reproduces_an_uninterrupted_run(tmp_path, demos, overlap):
     assert a["numpy_rngs"] == b["numpy_rngs"]
 
 
+def same_weights(a, b, parts=("actor", "critic", "actor_target", "critic_target", "obs_norm", "goal_norm")):
+    for part in parts:
+        for key, value in a[part].items():
+            assert torch.equal(value, b[part][key]), (part, key)
+
+
+def test_tests_overlapping_the_next_epoch_score_as_tests_played_in_line(tmp_path, demos):
+    runs = {}
+    for overlap_test in (False, True):
+        config = tiny_config(method="ddpg-demo-her", n_epochs=3, n_cycles=4, overlap_test=overlap_test)
+        runs[overlap_test] = train(
+            ENV_ID, config, tmp_path / str(overlap_test), demos=demos, progress_bar=False
+        )
+    in_line, overlapped = runs[False], runs[True]
+    assert comparable(overlapped.progress) == comparable(in_line.progress)
+    assert [row["epoch"] for row in overlapped.progress] == [0, 1, 2]
+    assert all(row["time/test_s"] > 0 for row in overlapped.progress)
+    assert overlapped.best_success_rate == in_line.best_success_rate
+    for name in ("best_policy.pt", "last_policy.pt", "checkpoint.pt"):
+        a, b = (load_torch_file(run.run_dir / name) for run in (in_line, overlapped))
+        if name == "checkpoint.pt":
+            same_weights(a["agent"], b["agent"])
+            assert a["untested_row"] is b["untested_row"] is None  # the last test is recorded
+        else:
+            assert (a["epoch"], a["test_success_rate"]) == (b["epoch"], b["test_success_rate"])
+            same_weights(a["policy"], b["policy"], parts=("actor", "obs_norm", "goal_norm"))
+
+
+def test_a_run_killed_while_its_test_overlapped_the_next_epoch_resumes_exactly(tmp_path, demos, monkeypatch):
+    from dynacloth.training.loop import Trainer
+
+    def config(epochs):
+        return tiny_config(method="ddpg-demo-her", n_epochs=epochs, n_cycles=4, overlap_test=True)
+
+    full = train(ENV_ID, config(3), tmp_path / "full", demos=demos, progress_bar=False)
+
+    def killed(self):
+        raise KeyboardInterrupt  # as if the run were killed before epoch 0's test came back
+
+    monkeypatch.setattr(Trainer, "finish_test", killed)
+    with pytest.raises(KeyboardInterrupt):
+        train(ENV_ID, config(3), tmp_path / "split", demos=demos, progress_bar=False)
+    monkeypatch.undo()
+    assert read_progress(tmp_path / "split" / "progress.csv") == []
+    assert load_torch_file(tmp_path / "split" / "checkpoint.pt")["untested_row"]["epoch"] == 0
+
+    resumed = train(ENV_ID, config(3), tmp_path / "split", resume=True, progress_bar=False)
+    assert comparable(resumed.progress) == comparable(full.progress)
+    same_weights(
+        load_torch_file(tmp_path / "full" / "checkpoint.pt")["agent"],
+        load_torch_file(tmp_path / "split" / "checkpoint.pt")["agent"],
+    )
+    best = [load_torch_file(path / "best_policy.pt") for path in (tmp_path / "full", tmp_path / "split")]
+    assert best[0]["epoch"] == best[1]["epoch"]
+
+
 def test_a_resume_keeps_params_json_and_records_itself(tmp_path, demos):
     train(ENV_ID, tiny_config(method="ddpg-demo", n_cycles=1), tmp_path, demos=demos, progress_bar=False)
     started = json.loads((tmp_path / "params.json").read_text())
@@ -239,3 +295,19 @@ def test_train_shows_progress_per_cycle_unless_disabled(tmp_path, capsys):
     train(ENV_ID, tiny_config(n_cycles=3), tmp_path / "shown", progress_bar=True)
     err = capsys.readouterr().err
     assert "3/3" in err and "cycle" in err and "epoch=1/1" in err and "test_success=" in err
+
+
+def test_a_test_recorded_during_the_next_epoch_keeps_the_bar_where_training_is():
+    import io
+
+    from dynacloth.training.progress import TrainingProgress
+
+    out = io.StringIO()
+    progress = TrainingProgress(tiny_config(n_epochs=3, n_cycles=4), start_epoch=0, best=-math.inf, file=out)
+    for cycle in range(4):
+        progress.cycle_done(epoch=0, cycle=cycle)
+    progress.cycle_done(epoch=1, cycle=0)
+    progress.epoch_done(epoch=0, success=0.7, best=0.7)  # with overlap_test, during epoch 1
+    last = out.getvalue().split("\r")[-1]
+    assert "epoch=2/3" in last and "cycle=1/4" in last and "test_success=0.70" in last
+    progress.close()
