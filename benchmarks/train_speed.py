@@ -4,8 +4,11 @@ Each setting plays one shortened epoch of the paper's schedule (``--cycles`` cyc
 episode + 40 updates of batch 1024 (896 + 128 demo rows) on 4 x 256 networks, then 10 test episodes)
 and prints its wall time, the busy time of its parts (collection, learning, test; collection and
 learning overlap when ``overlap_collection`` is on), the time inside env.step in this process (the
-collector process's is not counted), a full 20-cycle epoch extrapolated from it, and the ratio of
-that to the first setting's.
+collector's and tester's are not counted), a full 20-cycle epoch extrapolated from it, and the ratio of
+that to the first setting's. With ``overlap_test`` (a default) the epoch is timed in its steady state:
+the previous epoch's 10 test episodes play in the tester process beside its cycles, and the epoch
+ends when both are done; the extrapolation assumes the test beside every cycle (an upper bound), so
+``--cycles 20`` measures the real figure.
 
 A setting is ``NAME`` or ``NAME:field=value,field=value`` (DDPGConfig overrides); names:
   serial-fp32  the settings before overlap, bf16 and fused Adam (run_info.FIELDS_ADDED_LATER): float32,
@@ -31,6 +34,7 @@ import dynacloth  # noqa: F401
 from dynacloth.agents.config import DDPGConfig, parse_overrides
 from dynacloth.envs import task_entry
 from dynacloth.replay.episode import concatenate_episodes
+from dynacloth.training.loop import Trainer, epoch_row
 from dynacloth.training.run_info import FIELDS_ADDED_LATER
 from dynacloth.training.train import build_trainer
 
@@ -73,14 +77,20 @@ def time_epoch(env_id: str, values: dict[str, Any], cycles: int) -> dict[str, fl
     trainer.collect(10_002)  # the agent's buffer needs an episode before the first batch
     if config.overlap_collection:
         trainer.start_collector().wait_ready()  # a one-off cost of a run, not of an epoch
+    if config.overlap_test:
+        trainer.submit_test(0)
+        trainer.finish_test()  # starting the tester is a one-off cost of a run, too
     for env in envs:
         env.step_seconds = 0.0
-    row = trainer.run_epoch(0)
+    row = overlapped_epoch(trainer) if config.overlap_test else trainer.run_epoch(0)
     physics = sum(env.step_seconds for env in envs)
     trainer.close()
     for env in envs:
         env.close()
-    per_cycle = (row["time/epoch_s"] - row["time/test_s"]) / cycles
+    if config.overlap_test:
+        per_cycle, test_part = row["time/epoch_s"] / cycles, 0.0
+    else:
+        per_cycle, test_part = (row["time/epoch_s"] - row["time/test_s"]) / cycles, row["time/test_s"]
     return {
         "precision": trainer.agent.precision,
         "epoch": row["time/epoch_s"],
@@ -89,8 +99,18 @@ def time_epoch(env_id: str, values: dict[str, Any], cycles: int) -> dict[str, fl
         "test": row["time/test_s"],
         "physics": physics,
         "updates_per_s": cycles * config.n_batches / row["time/learn_s"],
-        "full_epoch": per_cycle * DDPGConfig.n_cycles + row["time/test_s"],
+        "full_epoch": per_cycle * DDPGConfig.n_cycles + test_part,
     }
+
+
+def overlapped_epoch(trainer: Trainer) -> dict[str, float]:
+    """One epoch as overlap_test plays it once a run is under way: an earlier epoch's test (here, a test
+    of the same policy) in the tester beside the cycles; its wall time ends when both are done."""
+    start = time.perf_counter()
+    trainer.submit_test(0)
+    training = trainer.train_epoch(0)
+    test, _ = trainer.finish_test()
+    return {**epoch_row(training, test, test_overlapped=True), "time/epoch_s": time.perf_counter() - start}
 
 
 def main() -> None:
