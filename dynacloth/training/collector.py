@@ -109,8 +109,15 @@ class CollectorProcess:
         self._pending = True
 
     def ready(self) -> bool:
-        """Whether result() would return without waiting (a request is in flight and answered)."""
-        return self._pending and self._connection.poll()
+        """Whether result() would return without waiting (a request is in flight and answered). The
+        child's first message only says it is set up: it is read here, and is no answer."""
+        if not self._pending:
+            return False
+        if not self._ready:
+            if not self._connection.poll():
+                return False
+            self.wait_ready()
+        return self._connection.poll()
 
     def result(self) -> CollectorReply:
         if not self._pending:

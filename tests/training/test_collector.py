@@ -73,3 +73,29 @@ def test_an_env_that_cannot_be_made_is_reported_and_close_stops_the_process(trai
         collector.wait_ready()
     collector.close()
     assert not collector._process.is_alive()
+
+
+class FakeConnection:
+    """The parent's end of the pipe, with the child's messages queued."""
+
+    def __init__(self, messages):
+        self.messages = list(messages)
+
+    def poll(self):
+        return bool(self.messages)
+
+    def recv(self):
+        return self.messages.pop(0)
+
+
+def test_ready_means_answered_not_merely_set_up():
+    collector = CollectorProcess.__new__(CollectorProcess)  # no process: only the pipe's protocol
+    collector._connection, collector._pending, collector._ready = (
+        FakeConnection([("ready", None)]),
+        True,
+        False,
+    )
+    assert not collector.ready()  # the set-up message was read, and there is no answer yet
+    assert collector._ready and collector._connection.messages == []
+    collector._connection.messages.append(("ok", ((), [], None, 1.0, 1.0)))
+    assert collector.ready()
