@@ -11,6 +11,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import re
 import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -27,11 +28,18 @@ SOLVED = 0.8
 UNSOLVED = 0.1
 """... and as not solved when at most this."""
 TASK_NAMES = {
-    "dynacloth/DiagonalFold-v0": "DiagonalFold",
-    "dynacloth/SidewaysFold-v0": "SidewaysFold",
-    "dynacloth/PlaceOnTable-v0": "PlaceOnTable",
+    "dynacloth/DiagonalFold": "DiagonalFold",
+    "dynacloth/SidewaysFold": "SidewaysFold",
+    "dynacloth/PlaceOnTable": "PlaceOnTable",
 }
-STATIC, DYNAMIC = ("dynacloth/DiagonalFold-v0",), ("dynacloth/SidewaysFold-v0", "dynacloth/PlaceOnTable-v0")
+"""Tasks by their id without its version: a report's runs all share one version (write_report)."""
+STATIC, DYNAMIC = ("dynacloth/DiagonalFold",), ("dynacloth/SidewaysFold", "dynacloth/PlaceOnTable")
+
+
+def split_version(env_id: str) -> tuple[str, str]:
+    """("dynacloth/SidewaysFold", "v1") for "dynacloth/SidewaysFold-v1"; (env_id, "") without a version."""
+    match = re.fullmatch(r"(.+)-(v\d+)", env_id)
+    return (match.group(1), match.group(2)) if match else (env_id, "")
 
 
 @dataclass(frozen=True)
@@ -43,14 +51,14 @@ class Verdict:
 
 
 Scores = dict[tuple[str, str], list[float]]
-"""(env id, method or "N points") -> final success of each seed."""
+"""(env id without its version, method or "N points") -> final success of each seed."""
 
 
 def final_scores(runs: list[RunCurve], group_by: str) -> Scores:
     scores: Scores = {}
     for group in group_curves(runs, group_by=group_by):
         finals = [float(np.mean(run.success[-LAST_EPOCHS:])) for run in group.runs]
-        scores[(group.env_id, group.label)] = finals
+        scores[(split_version(group.env_id)[0], group.label)] = finals
     return scores
 
 
@@ -247,11 +255,19 @@ def write_report(
             scores: Scores = {}
         else:
             all_runs += runs
+            versions = sorted({split_version(run.env_id)[1] for run in all_runs})
+            if len(versions) > 1:
+                raise ValueError(
+                    f"the runs are of several env versions ({', '.join(versions)}): a report compares "
+                    "runs of one version; give the runs of each version a report of its own"
+                )
             figure = plot_groups(group_curves(runs, group_by=group_by), out / f"{name}.png", title=title)
             sections.append(f"## {title}\n\n![{title}]({figure.name})\n")
             scores = final_scores(runs, group_by)
         verdicts += method_claims(scores) if group_by == "method" else observation_claims(scores)
-    sections.append("## The paper's claims against our runs\n\n" + _verdict_table(verdicts))
+    versions = sorted({split_version(run.env_id)[1] for run in all_runs})
+    measured_on = f"Runs on the tasks' {versions[0]}.\n\n" if versions and versions[0] else ""
+    sections.append("## The paper's claims against our runs\n\n" + measured_on + _verdict_table(verdicts))
     caveat = ""
     unfinished = [run for run in all_runs if not run.finished]
     if unfinished:

@@ -57,7 +57,9 @@ def test_table1_claims_without_results_are_untested() -> None:
 def test_an_untested_claim_names_the_missing_runs_and_shows_the_others() -> None:
     from dynacloth.experiments.report import method_claims
 
-    verdicts = {v.claim: v for v in method_claims({(DIAG, "ddpg-demo-her"): [1.0, 0.8, 0.9]})}
+    verdicts = {
+        v.claim: v for v in method_claims({("dynacloth/DiagonalFold", "ddpg-demo-her"): [1.0, 0.8, 0.9]})
+    }
     verdict = verdicts["DDPG + HER + demonstrations solves all three tasks"]
     assert verdict.status == "not tested"
     assert verdict.evidence == (
@@ -108,3 +110,18 @@ def test_compute_table_sums_cpu_time_where_runs_record_it(tmp_path) -> None:
     table = _compute_table([old, read_run(new)])
     assert "not recorded" in table and "| 1.00 h |" in table
     assert "16,000 env steps over 2 runs; 1.0 h of CPU time (1 of the runs record it)" in table
+
+
+def test_runs_of_v1_are_judged_and_versions_are_not_mixed(tmp_path, capsys) -> None:
+    side_v1 = "dynacloth/SidewaysFold-v1"
+    for seed, curve in enumerate(([0.2, 0.9, 1.0, 0.9], [0.1, 0.8, 0.9, 1.0])):
+        fake_run(tmp_path / "v1" / f"s{seed}", side_v1, "ddpg-demo-her", seed, curve)
+    assert main(["report", "--ablation", str(tmp_path / "v1"), "--out", str(tmp_path / "report")]) == 0
+    report = (tmp_path / "report" / "report.md").read_text()
+    assert "Runs on the tasks' v1." in report
+    assert "SidewaysFold ddpg-demo-her: 0.92" in report  # median of the seeds' last-3-epoch means
+    fake_run(tmp_path / "mixed" / "v0", SIDE, "ddpg-demo-her", 0, [0.0, 0.1, 0.2])
+    fake_run(tmp_path / "mixed" / "v1", side_v1, "ddpg-demo-her", 1, [0.0, 0.1, 0.2])
+    assert main(["report", "--ablation", str(tmp_path / "mixed"), "--out", str(tmp_path / "report2")]) != 0
+    assert "several env versions (v0, v1)" in capsys.readouterr().err
+    assert not (tmp_path / "report2" / "report.md").exists()
