@@ -27,7 +27,7 @@ from dynacloth.training.rollout import (
     run_vector_episodes,
 )
 
-BUSY_PARTS = ("collect", "learn", "test")
+BUSY_PARTS = ("collect", "learn")
 TEST_COLUMNS = ("test/success_rate", "test/mean_q", "time/test_s", "time/cpu_s")
 """What a test adds to its epoch's row (time/cpu_s: added to the training's)."""
 
@@ -51,8 +51,9 @@ class Trainer:
     """The child process that plays training episodes with overlap_collection; started by the first
     overlapped epoch, stopped by close()."""
     busy_seconds: dict[str, float] = field(default_factory=lambda: dict.fromkeys(BUSY_PARTS, 0.0))
-    """Seconds spent so far this epoch collecting (playing and storing), learning and testing; with
-    overlap_collection, collecting and learning overlap, so their sum can exceed the epoch's time."""
+    """Seconds spent so far this epoch collecting (playing and storing) and learning (a test times itself:
+    test_here, finish_test); with overlap_collection, collecting and learning overlap, so their sum
+    can exceed the epoch's time."""
     collector_cpu_seconds: float = 0.0
     """CPU seconds the collector process used so far this epoch."""
     rollout_vector: gym.vector.VectorEnv | None = None
@@ -158,7 +159,6 @@ class Trainer:
     def test(self, epoch: int) -> EpisodeBatch:
         """Epoch `epoch`'s n_test_rollouts noise-free episodes, here, in groups of at most n_test_envs
         (and len(envs))."""
-        start = time.perf_counter()
         seeds = self.test_seeds(epoch)
         if self.test_vector is not None:
             width = self.test_vector.num_envs
@@ -170,7 +170,6 @@ class Trainer:
             width = min(len(self.envs), self.config.n_test_envs)
             groups = [seeds[i : i + width] for i in range(0, len(seeds), width)]
             batches = [run_episodes(self.envs, self.agent.act, group, self.horizon) for group in groups]
-        self.busy_seconds["test"] += time.perf_counter() - start
         return concatenate_episodes(batches)
 
     def run_cycles(
@@ -290,7 +289,8 @@ class Trainer:
 def epoch_row(training: dict[str, float], test: dict[str, float], test_overlapped: bool) -> dict[str, float]:
     """An epoch's progress.csv row from train_epoch()'s fields and its test's TEST_COLUMNS. time/epoch_s
     includes the test's wall time unless the test overlapped the next epoch (overlap_test)."""
-    row = {**training, **test, "time/cpu_s": training["time/cpu_s"] + test["time/cpu_s"]}
+    row = {**training, **{name: test[name] for name in TEST_COLUMNS}}
+    row["time/cpu_s"] = training["time/cpu_s"] + test["time/cpu_s"]
     if not test_overlapped:
         row["time/epoch_s"] += test["time/test_s"]
     return {name: row[name] for name in PROGRESS_COLUMNS}
