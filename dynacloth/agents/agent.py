@@ -72,7 +72,10 @@ class DDPGAgent:
         self.clip_return = 1.0 / (1.0 - config.gamma) if config.clip_return else math.inf
 
     def _tensor(self, array: np.ndarray) -> torch.Tensor:
-        return torch.as_tensor(np.asarray(array), dtype=torch.float32, device=self.device)
+        array = np.asarray(array, dtype=np.float32)
+        if any(stride < 0 for stride in array.strides):  # torch takes no reversed views
+            array = array.copy()
+        return torch.as_tensor(array, device=self.device)
 
     def _inputs(self, obs: np.ndarray, goal: np.ndarray) -> tuple[torch.Tensor, torch.Tensor]:
         return self.obs_norm(self._tensor(obs)), self.goal_norm(self._tensor(goal))
@@ -81,6 +84,11 @@ class DDPGAgent:
     def act(self, obs: np.ndarray, goal: np.ndarray) -> np.ndarray:
         """Deterministic policy actions (B, action_dim) for raw observations and goals."""
         return self.actor(*self._inputs(obs, goal)).cpu().numpy()
+
+    def act_row_by_row(self, obs: np.ndarray, goal: np.ndarray) -> np.ndarray:
+        """act() on each row alone: row i's action is the same whatever the other rows are, which a batched
+        matrix product does not promise (the batch's width changes its float rounding)."""
+        return np.concatenate([self.act(obs[i : i + 1], goal[i : i + 1]) for i in range(len(obs))])
 
     def explore(self, obs: np.ndarray, goal: np.ndarray, rng: np.random.Generator) -> np.ndarray:
         """Policy action + N(0, (noise_eps * max_u)²), clipped, replaced by a uniform one w.p. random_eps."""

@@ -60,8 +60,9 @@ def evaluate(
     Reset seeds come from a stream of their own, so these episodes differ from training and test ones;
     seed defaults to the run's seed. With video_path, the first video_episodes episodes are recorded,
     a frame every frame_every steps, at video_fps(env, frame_every): the video plays in real time.
-    The other episodes are played n_envs at a time, one thread an env (as the training loop's test
-    episodes are); episode k is reset with the same seed whatever n_envs is. video_size (width, height)
+    The other episodes are played n_envs at a time, one thread an env; episode k is reset with the same
+    seed whatever n_envs is, and each env's action is computed alone (act_row_by_row), so the score does
+    not depend on n_envs or on the video. video_size (width, height)
     renders the video at that size instead of the env's default, for envs that take render_width and
     render_height (the cloth envs do); a .gif path writes a GIF.
     """
@@ -91,7 +92,9 @@ def evaluate(
         successes = 0
         for index, group in enumerate(groups):
             recording = frames if index < recorded else None
-            batch = run_episodes(envs, agent.act, group, horizon, recording, frame_every=frame_every)
+            batch = run_episodes(
+                envs, agent.act_row_by_row, group, horizon, recording, frame_every=frame_every
+            )
             successes += int(batch.is_success[:, -1].sum())
         fps = video_fps(env, frame_every)
     finally:

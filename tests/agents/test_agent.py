@@ -42,6 +42,18 @@ def test_actions_are_bounded_by_max_u():
     assert np.abs(actions).max() > 1.5
 
 
+def test_an_action_computed_row_by_row_does_not_depend_on_the_other_rows():
+    # The paper's network size, where a batched product's rounding is seen to depend on the batch's width.
+    torch.manual_seed(0)
+    agent = DDPGAgent(DDPGConfig(precision="fp32"), EnvDims(obs=40, goal=24, action=4))
+    rng = np.random.default_rng(0)
+    obs, goal = rng.normal(size=(8, 40)), rng.normal(size=(8, 24))
+    alone = agent.act(obs[:1], goal[:1])[0]
+    assert np.array_equal(agent.act_row_by_row(obs, goal)[0], alone)
+    assert np.array_equal(agent.act_row_by_row(obs, goal), agent.act_row_by_row(obs[::-1], goal[::-1])[::-1])
+    np.testing.assert_allclose(agent.act(obs, goal), agent.act_row_by_row(obs, goal), atol=1e-5)
+
+
 def test_critic_sees_actions_divided_by_max_u():
     torch.manual_seed(0)
     agent = DDPGAgent(small_config(max_u=2.0), DIMS)
