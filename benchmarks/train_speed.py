@@ -76,7 +76,8 @@ def time_epoch(env_id: str, values: dict[str, Any], cycles: int) -> dict[str, fl
     trainer = build_trainer(config, envs, demos=concatenate_episodes(demos))
     trainer.collect(10_002)  # the agent's buffer needs an episode before the first batch
     if config.overlap_collection:
-        trainer.start_collector().wait_ready()  # a one-off cost of a run, not of an epoch
+        for collector in trainer.start_collectors():
+            collector.wait_ready()  # a one-off cost of a run, not of an epoch
     if config.overlap_test:
         trainer.submit_test(0)
         trainer.finish_test()  # starting the tester is a one-off cost of a run, too

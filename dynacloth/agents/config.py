@@ -103,6 +103,14 @@ class DDPGConfig:
     authors'. Deterministic either way: the copy is taken at a fixed point of the schedule, exploration
     noise has its own generator, and episodes enter the replay buffer and the normalisers in cycle
     order, after the updates they overlapped."""
+    n_collectors: int = 1
+    """With overlap_collection, how many child processes play training episodes. With k > 1, cycle c + k's
+    episodes are started while cycle c's updates run, k cycles' episodes are in flight at once (each
+    process on a core of its own where there are cores), and the copy of the policy that plays them is
+    k cycles older than in the serial schedule. An epoch's first k cycles are played at once by the
+    policy its previous epoch left. With k = 1 the exploration noise is one generator passed from
+    cycle to cycle; with k > 1 each cycle's noise has a generator of its own, seeded from (seed, cycle),
+    so the run is deterministic whatever the timing, but not the k = 1 run."""
     overlap_test: bool = True
     """Play epoch e's test episodes in a child process of their own, on one core (n_test_envs in
     lockstep, stepped one after another), while epoch e + 1 trains, with a copy of the policy and
@@ -265,6 +273,12 @@ def _check_values(c: DDPGConfig) -> None:
         "False with backend='warp' (its worlds are stepped in the learner's process)",
         c.overlap_test,
     )
+    _require(
+        c.n_collectors == 1 or c.overlap_collection,
+        "n_collectors",
+        "1 without overlap_collection (collector processes play only overlapped cycles)",
+        c.n_collectors,
+    )
     _require(c.precision in PRECISIONS, "precision", f"one of {list(PRECISIONS)}", c.precision)
     _require(c.seed >= 0, "seed", "non-negative", c.seed)
     for name in (
@@ -278,6 +292,7 @@ def _check_values(c: DDPGConfig) -> None:
         "n_rollout_envs",
         "n_test_rollouts",
         "n_test_envs",
+        "n_collectors",
     ):
         _require(getattr(c, name) >= 1, name, "at least 1", getattr(c, name))
     _require(c.n_epochs >= 0, "n_epochs", "non-negative", c.n_epochs)

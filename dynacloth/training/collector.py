@@ -92,7 +92,7 @@ class CollectorProcess:
     def _receive(self) -> Any:
         try:
             kind, payload = self._connection.recv()
-        except EOFError as error:
+        except (EOFError, ConnectionResetError) as error:
             raise RuntimeError(f"the collector process died (exit code {self._process.exitcode})") from error
         if kind == "error":
             raise RuntimeError(f"the collector process failed:\n{payload}")

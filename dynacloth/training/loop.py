@@ -20,6 +20,7 @@ from dynacloth.replay.her import RewardFn, TransitionBatch, concatenate_transiti
 from dynacloth.training.collector import CollectorProcess, policy_arrays
 from dynacloth.training.logger import PROGRESS_COLUMNS
 from dynacloth.training.rollout import (
+    EXPLORE_STREAM,
     TEST_STREAM,
     TRAIN_STREAM,
     episode_seed,
@@ -47,15 +48,15 @@ class Trainer:
     demo_buffer: EpisodeReplayBuffer | None
     rngs: dict[str, np.random.Generator]
     """Generators by use: action noise ("explore") and replay sampling ("sample")."""
-    collector: CollectorProcess | None = None
-    """The child process that plays training episodes with overlap_collection; started by the first
-    overlapped epoch, stopped by close()."""
+    collectors: list[CollectorProcess] = field(default_factory=list)
+    """The n_collectors child processes that play training episodes with overlap_collection; started by
+    the first overlapped epoch, stopped by close()."""
     busy_seconds: dict[str, float] = field(default_factory=lambda: dict.fromkeys(BUSY_PARTS, 0.0))
     """Seconds spent so far this epoch collecting (playing and storing) and learning (a test times itself:
     test_here, finish_test); with overlap_collection, collecting and learning overlap, so their sum
     can exceed the epoch's time."""
     collector_cpu_seconds: float = 0.0
-    """CPU seconds the collector process used so far this epoch."""
+    """CPU seconds the collector processes used so far this epoch."""
     rollout_vector: gym.vector.VectorEnv | None = None
     """With backend='warp': the vector env whose n_rollout_envs worlds play the training episodes."""
     test_vector: gym.vector.VectorEnv | None = None
@@ -74,18 +75,21 @@ class Trainer:
         # The registered env with its make-time kwargs; wrappers added after make are not remade.
         return dataclasses.replace(spec, additional_wrappers=())
 
-    def start_collector(self) -> CollectorProcess:
-        """The collector process, started on first use (its set-up then overlaps the first updates)."""
-        if self.collector is None:
-            self.collector = CollectorProcess(self._child_spec(), self.config, self.agent.dims)
-        return self.collector
+    def start_collectors(self) -> list[CollectorProcess]:
+        """The collector processes, started on first use (their set-up then overlaps the first updates)."""
+        while len(self.collectors) < self.config.n_collectors:
+            name = f"dynacloth-collector-{len(self.collectors)}"
+            self.collectors.append(
+                CollectorProcess(self._child_spec(), self.config, self.agent.dims, name=name)
+            )
+        return self.collectors
 
     def close(self) -> None:
         """Stop the collector and tester processes, if they were started."""
-        for child in (self.collector, self.tester):
+        for child in [*self.collectors, self.tester]:
             if child is not None:
                 child.close()
-        self.collector = self.tester = None
+        self.collectors, self.tester = [], None
 
     def update_normalisers(self, episodes: EpisodeBatch) -> None:
         """Update obs/goal statistics from HER-relabelled transitions of episodes (as they are sampled)."""
@@ -98,10 +102,20 @@ class Trainer:
         n = self.config.n_rollout_envs
         return [episode_seed(self.config.seed, TRAIN_STREAM, first_episode + i) for i in range(n)]
 
-    def play(self, first_episode: int) -> tuple[EpisodeBatch, list[int]]:
-        """One cycle's exploring episodes of the current policy, and the indices of those that diverged."""
+    def cycle_noise(self, cycle: int) -> np.random.Generator:
+        """With n_collectors > 1: the exploration generator of cycle `cycle` of the run (0-based, counted
+        over epochs), a pure function of (seed, cycle); else the run's one "explore" generator."""
+        if self.config.n_collectors == 1:
+            return self.rngs["explore"]
+        return np.random.default_rng(episode_seed(self.config.seed, EXPLORE_STREAM, cycle))
+
+    def play(
+        self, first_episode: int, rng: np.random.Generator | None = None
+    ) -> tuple[EpisodeBatch, list[int]]:
+        """One cycle's exploring episodes of the current policy, with noise from rng (default: the
+        "explore" generator), and the indices of those that diverged."""
         start = time.perf_counter()
-        rng = self.rngs["explore"]
+        rng = self.rngs["explore"] if rng is None else rng
         diverged: list[int] = []
 
         def policy(observation: np.ndarray, goal: np.ndarray) -> np.ndarray:
@@ -127,9 +141,9 @@ class Trainer:
             self.update_normalisers(stored)
         self.busy_seconds["collect"] += time.perf_counter() - start
 
-    def collect(self, first_episode: int) -> EpisodeBatch:
+    def collect(self, first_episode: int, rng: np.random.Generator | None = None) -> EpisodeBatch:
         """play() with the current policy, then store(); returns every episode played."""
-        episodes, diverged = self.play(first_episode)
+        episodes, diverged = self.play(first_episode, rng)
         self.store(episodes, diverged)
         return episodes
 
@@ -176,39 +190,53 @@ class Trainer:
         self, epoch: int, on_cycle: Callable[[int], None] | None
     ) -> tuple[list[np.ndarray], list[UpdateStats]]:
         """The epoch's n_cycles of collecting and learning; (final success of each cycle's episodes,
-        every update's stats). With overlap_collection, cycle c + 1's episodes are played by the collector
-        process during cycle c's updates (see DDPGConfig.overlap_collection)."""
+        every update's stats). With overlap_collection, cycle c + k's episodes (k = n_collectors) are
+        played by collector process (c + k) mod k during cycle c's updates, and the epoch's first k
+        cycles at once, cycle 0 here (see DDPGConfig.overlap_collection and n_collectors)."""
         c = self.config
 
         def first_episode(cycle: int) -> int:
             return (epoch * c.n_cycles + cycle) * c.n_rollout_envs
 
+        def noise(cycle: int) -> np.random.Generator:
+            return self.cycle_noise(epoch * c.n_cycles + cycle)
+
         train_success: list[np.ndarray] = []
         stats: list[UpdateStats] = []
         if not c.overlap_collection or c.n_cycles == 1:  # one cycle has nothing to overlap
             for cycle in range(c.n_cycles):
-                train_success.append(self.collect(first_episode(cycle)).is_success[:, -1])
+                train_success.append(self.collect(first_episode(cycle), noise(cycle)).is_success[:, -1])
                 stats += self.learn()
                 if on_cycle is not None:
                     on_cycle(cycle)
             return train_success, stats
-        collector = self.start_collector()
-        episodes = self.collect(first_episode(0))
+        collectors = self.start_collectors()
+        k = len(collectors)
+        # The n_collectors == 1 noise generator passes from cycle to cycle, so it is read at submission
+        # and written back from the reply, in cycle order; with more, each cycle has its own.
+        shared_noise = k == 1
+
+        def submit(cycle: int) -> None:
+            # The copy of the policy is taken when this is called: a fixed point of the schedule.
+            state = noise(cycle).bit_generator.state
+            seeds = self.episode_seeds(first_episode(cycle))
+            collectors[cycle % k].submit(policy_arrays(self.agent), seeds, state, self.horizon)
+
+        for cycle in range(1, min(k, c.n_cycles)):
+            submit(cycle)
+        episodes = self.collect(first_episode(0), noise(0))
         for cycle in range(c.n_cycles):
             train_success.append(episodes.is_success[:, -1])
-            overlapped = cycle + 1 < c.n_cycles
-            if overlapped:
-                # The copy of the policy is taken here, after cycle c's episodes were stored and
-                # before its updates: a fixed point of the schedule, whatever the timing.
-                seeds = self.episode_seeds(first_episode(cycle + 1))
-                state = self.rngs["explore"].bit_generator.state
-                collector.submit(policy_arrays(self.agent), seeds, state, self.horizon)
+            if cycle + k < c.n_cycles:
+                # After cycle c's episodes were stored and before its updates.
+                submit(cycle + k)
             stats += self.learn()
-            if overlapped:
-                reply = collector.result()
+            if cycle + 1 < c.n_cycles:
+                reply = collectors[(cycle + 1) % k].result()
                 self.busy_seconds["collect"] += reply.seconds
                 self.collector_cpu_seconds += reply.cpu_seconds
-                self.rngs["explore"].bit_generator.state = reply.rng_state
+                if shared_noise:
+                    self.rngs["explore"].bit_generator.state = reply.rng_state
                 episodes = reply.episodes
                 self.store(episodes, reply.diverged)
             if on_cycle is not None:

@@ -16,8 +16,9 @@ from dynacloth.replay.episode import EpisodeBatch
 PolicyFn = Callable[[np.ndarray, np.ndarray], np.ndarray]
 """(observation (N, o), desired_goal (N, g)) -> action (N, a)."""
 
-TRAIN_STREAM, TEST_STREAM, EVAL_STREAM = 0, 1, 2
-"""Seed streams: training episodes, end-of-epoch test episodes, evaluate()'s episodes."""
+TRAIN_STREAM, TEST_STREAM, EVAL_STREAM, EXPLORE_STREAM = 0, 1, 2, 3
+"""Seed streams: training episodes, end-of-epoch test episodes, evaluate()'s episodes, and (with
+DDPGConfig.n_collectors > 1) each training cycle's exploration noise."""
 
 
 def episode_seed(run_seed: int, stream: int, index: int) -> int:

@@ -29,6 +29,7 @@ FIELDS_ADDED_LATER = {
     "fused_adam": False,
     "backend": "cpu",
     "overlap_test": False,
+    "n_collectors": 1,
 }
 """Config fields that params.json files written before them lack, with the value such a run ran with."""
 

@@ -61,6 +61,8 @@ def test_explicit_lambdas_override_the_method_defaults():
         ({"q_filter": 1}, "q_filter"),
         ({"lambda2": -1.0}, "lambda2"),
         ({"torch_threads": 0}, "torch_threads"),
+        ({"n_collectors": 0}, "n_collectors"),
+        ({"n_collectors": 2, "overlap_collection": False}, "n_collectors"),
     ],
 )
 def test_invalid_values_name_the_field(overrides, field):

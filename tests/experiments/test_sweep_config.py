@@ -80,6 +80,9 @@ def test_scheduler_needs_come_from_the_config(tmp_path):
     path = write_sweep(tmp_path, tables={"set": {"n_rollout_envs": 3, "overlap_collection": False}})
     [spec] = expand_sweep(load_sweep(path), tmp_path)
     assert (spec.num_cpus, spec.num_gpus) == (3, 0)
+    path = write_sweep(tmp_path, tables={"set": {"n_rollout_envs": 3, "n_collectors": 2}})
+    [spec] = expand_sweep(load_sweep(path), tmp_path)
+    assert spec.num_cpus == 7  # 3 envs in each of 2 collector processes, 1 learner
 
 
 @pytest.mark.parametrize(

@@ -25,7 +25,7 @@ def trainer():
 
 
 def test_the_collector_plays_the_episodes_the_trainer_would(trainer):
-    collector = trainer.start_collector()
+    collector = trainer.start_collectors()[0]
     state = trainer.rngs["explore"].bit_generator.state
     collector.submit(policy_arrays(trainer.agent), trainer.episode_seeds(7), state, HORIZON)
     remote, remote_diverged, remote_state, seconds, cpu_seconds = collector.result()
@@ -55,7 +55,7 @@ def test_a_tester_plays_the_test_episodes_the_trainer_would(trainer):
 
 
 def test_an_error_in_an_episode_is_raised_with_its_traceback(trainer):
-    collector = trainer.start_collector()
+    collector = trainer.start_collectors()[0]
     state = trainer.rngs["explore"].bit_generator.state
     # Asking for longer episodes than the env's time limit makes run_episodes raise in the child.
     collector.submit(policy_arrays(trainer.agent), [1, 2], state, HORIZON + 5)
@@ -99,3 +99,39 @@ def test_ready_means_answered_not_merely_set_up():
     assert collector._ready and collector._connection.messages == []
     collector._connection.messages.append(("ok", ((), [], None, 1.0, 1.0)))
     assert collector.ready()
+
+
+@pytest.mark.parametrize("k", [1, 2, 3])
+def test_with_k_collectors_cycle_c_is_played_by_the_policy_before_cycle_c_minus_k_learnt(k):
+    config = tiny_config(
+        method="ddpg-her", n_cycles=5, n_rollout_envs=1, overlap_collection=True, n_collectors=k
+    )
+    env = gym.make(register_toy_env())
+    trainer = build_trainer(config, [env], demos=None)
+    learnt, played_after = [0], {}
+    learn = trainer.learn
+
+    def counting_learn():
+        learnt[0] += 1
+        return learn()
+
+    trainer.learn = counting_learn
+    try:
+        trainer.collect(0)  # the buffer needs an episode before the first batch
+        collectors = trainer.start_collectors()
+        assert len(collectors) == k
+        for collector in collectors:
+            submit = collector.submit
+
+            def recording_submit(policy, seeds, state, horizon, submit=submit):
+                played_after[seeds[0]] = learnt[0]
+                submit(policy, seeds, state, horizon)
+
+            collector.submit = recording_submit
+        trainer.run_cycles(1, None)
+    finally:
+        trainer.close()
+        env.close()
+    seeds = [trainer.episode_seeds(5 + cycle)[0] for cycle in range(5)]  # epoch 1's cycles 0-4
+    # Cycle 0 is played here; cycles 1..k-1 with it, by the policy the epoch started with.
+    assert played_after == {seeds[c]: max(0, c - k) for c in range(1, 5)}

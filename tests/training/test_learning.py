@@ -31,6 +31,15 @@ def test_ddpg_without_her_does_worse_on_the_same_budget(success_rates):
     assert success_rates["ddpg"] <= success_rates["ddpg-her"] - 0.4, success_rates
 
 
+def test_ddpg_her_solves_point_reach_with_episodes_played_two_cycles_ahead(tmp_path):
+    # n_collectors=2: each cycle's episodes are played by a policy two cycles old.
+    config = tiny_config(
+        method="ddpg-her", seed=0, n_epochs=BUDGET_EPOCHS, overlap_collection=True, n_collectors=2
+    )
+    train(register_toy_env(), config, tmp_path, progress_bar=False)
+    assert evaluate(tmp_path, episodes=100, policy="last").success_rate >= 0.9
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("seed", [1, 2, 3])
 def test_the_gap_holds_on_other_seeds(tmp_path, seed):

@@ -67,18 +67,25 @@ def comparable(rows):
     return [{k: v for k, v in row.items() if not k.startswith("time/")} for row in rows]
 
 
-@pytest.mark.parametrize("overlap", [True, False])
-def test_resume_reproduces_an_uninterrupted_run(tmp_path, demos, overlap):
+SCHEDULES = {
+    "serial": {"overlap_collection": False},
+    "overlapped": {"overlap_collection": True},
+    "two collectors": {"overlap_collection": True, "n_collectors": 2},
+}
+
+
+@pytest.mark.parametrize("schedule", SCHEDULES.values(), ids=SCHEDULES.keys())
+def test_resume_reproduces_an_uninterrupted_run(tmp_path, demos, schedule):
     full = train(
         ENV_ID,
-        tiny_config(method="ddpg-demo-her", n_epochs=3, overlap_collection=overlap),
+        tiny_config(method="ddpg-demo-her", n_epochs=3, **schedule),
         tmp_path / "full",
         demos=demos,
         progress_bar=False,
     )
     train(
         ENV_ID,
-        tiny_config(method="ddpg-demo-her", n_epochs=1, overlap_collection=overlap),
+        tiny_config(method="ddpg-demo-her", n_epochs=1, **schedule),
         tmp_path / "split",
         demos=demos,
         progress_bar=False,
@@ -88,7 +95,7 @@ def test_resume_reproduces_an_uninterrupted_run(tmp_path, demos, overlap):
         handle.write("1," + ",".join(["0.5"] * (len(PROGRESS_COLUMNS) - 1)) + "\n")
     resumed = train(
         ENV_ID,
-        tiny_config(method="ddpg-demo-her", n_epochs=3, overlap_collection=overlap),
+        tiny_config(method="ddpg-demo-her", n_epochs=3, **schedule),
         tmp_path / "split",
         resume=True,
         progress_bar=False,

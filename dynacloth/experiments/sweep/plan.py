@@ -40,11 +40,12 @@ class RunSpec:
 
     @property
     def num_cpus(self) -> int:
-        """CPUs the run asks of a scheduler: one per env stepped side by side, and one more for the
-        learner when the collector process plays those envs beside it (overlap_collection)."""
+        """CPUs the run asks of a scheduler: one per env stepped side by side (n_rollout_envs in each of
+        the n_collectors processes), and one more for the learner when collector processes play those
+        envs beside it (overlap_collection)."""
         c = self.config
         overlapped = c.overlap_collection and c.n_cycles > 1
-        return c.n_rollout_envs + (1 if overlapped else 0)
+        return c.n_rollout_envs * c.n_collectors + (1 if overlapped else 0)
 
     @property
     def num_gpus(self) -> int:
