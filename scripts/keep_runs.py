@@ -1,9 +1,9 @@
 """Copy the small files of finished training runs into a folder that is committed (results/).
 
 A run folder holds checkpoints and TensorBoard logs that are large and machine-bound; what a figure
-needs is its params.json, progress.csv and best policy. This copies those (and last_policy.pt with
---last) for every run folder under SOURCE, keeping the folder layout relative to SOURCE, so that
-`dynacloth evaluate`, `plot`, `aggregate` and `report` work on DEST from a fresh clone.
+needs is its params.json, progress.csv, best policy and recorded evaluations. This copies those (and
+last_policy.pt with --last) for every run folder under SOURCE, keeping the folder layout relative to
+SOURCE, so that `dynacloth evaluate`, `plot`, `aggregate` and `report` work on DEST from a fresh clone.
 
     python scripts/keep_runs.py runs/speed results/diagonal-fold-v1 [--last]
 
@@ -18,7 +18,8 @@ import os
 import shutil
 from pathlib import Path
 
-KEPT = ("params.json", "progress.csv", "best_policy.pt")
+KEPT = ("params.json", "progress.csv", "best_policy.pt", "evaluations.json")
+"""What is copied of a run, where it has it (evaluations.json: `dynacloth evaluate --save`)."""
 
 
 def run_folders(source: Path) -> list[Path]:

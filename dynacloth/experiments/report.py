@@ -21,6 +21,7 @@ import numpy as np
 
 from dynacloth.experiments.curves import RunCurve, group_curves, read_runs
 from dynacloth.experiments.files import write_text_atomically
+from dynacloth.training.evaluation_log import best_policy_evaluation
 
 LAST_EPOCHS = 3
 SOLVED = 0.8
@@ -216,6 +217,37 @@ def _compute_table(runs: list[RunCurve]) -> str:
     return "\n".join(lines) + f"\n\n{total}.\n"
 
 
+def _evaluation_table(runs: list[RunCurve]) -> str | None:
+    """The best policies' recorded evaluations on fresh episodes (``dynacloth evaluate --save``), a
+    row per run and the median over the seeds of each task, method and observation size; None when no
+    run has one."""
+    lines = [
+        "| run | task | method | points | seed | best policy's epoch | success on fresh episodes (95 % CI) |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    groups: dict[tuple[str, str, str], list[float]] = {}
+    for run in runs:
+        entry = best_policy_evaluation(run.run_dir)
+        if entry is None:
+            continue
+        task = TASK_NAMES.get(split_version(run.env_id)[0], run.env_id)
+        points = "" if run.observed_points is None else str(run.observed_points)
+        lines.append(
+            f"| `{run.run_dir}` | {task} | {run.method} | {points} | {run.seed} | {entry['policy_epoch']} | "
+            f"{entry['success_rate']:.2f} ({entry['ci_low']:.2f}-{entry['ci_high']:.2f}) on "
+            f"{entry['episodes']}, seed {entry['seed']} |"
+        )
+        groups.setdefault((task, run.method, points), []).append(entry["success_rate"])
+    if not groups:
+        return None
+    medians = [
+        f"{task} {method}" + (f" ({points} points)" if points else "") + f": {np.median(values):.2f} over "
+        f"{len(values)} seed{'s' if len(values) > 1 else ''}"
+        for (task, method, points), values in sorted(groups.items())
+    ]
+    return "\n".join(lines) + "\n\nMedian over seeds: " + "; ".join(medians) + ".\n"
+
+
 def write_report(
     out_dir: str | os.PathLike[str],
     table1_dir: str | os.PathLike[str] | None = None,
@@ -279,6 +311,14 @@ def write_report(
         f"A task is solved when its median final success (mean of the last {LAST_EPOCHS} epochs of each "
         f"seed) is >= {SOLVED}, and not solved when <= {UNSOLVED}.{caveat}\n"
     )
+    evaluations = _evaluation_table(all_runs)
+    if evaluations is not None:
+        sections.append(
+            "## Best policies on fresh episodes\n\n"
+            "Each run's best policy (by its test success), played without noise on fresh episodes by "
+            "`dynacloth evaluate --save`: a steadier score than the last epochs' 10 test episodes.\n\n"
+            + evaluations
+        )
     if all_runs:
         sections.append("## Compute\n\n" + _compute_table(all_runs))
     return write_text_atomically(out / "report.md", "\n".join(sections))

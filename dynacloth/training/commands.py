@@ -92,6 +92,11 @@ def add_evaluate_parser(subparsers: Any) -> argparse.ArgumentParser:
     parser.add_argument(
         "--envs", type=int, default=2, help="episodes played side by side, one thread each (default 2)"
     )
+    parser.add_argument(
+        "--save",
+        action="store_true",
+        help="record the result in RUN_DIR/evaluations.json (kept with the run's small files)",
+    )
     parser.set_defaults(func=run_evaluate)
     return parser
 
@@ -217,8 +222,23 @@ def run_evaluate(args: argparse.Namespace) -> int:
         return 2
     print(
         f"success {result.success_rate:.3f} (95% CI {result.ci_low:.3f}-{result.ci_high:.3f}) "
-        f"over {result.episodes} episodes with {result.policy_file.name}"
+        f"over {result.episodes} episodes with {result.policy_file.name} (epoch {result.policy_epoch}, "
+        f"seed {result.seed})"
     )
+    if args.save:
+        from dynacloth.training.evaluation_log import record_evaluation
+
+        saved = record_evaluation(
+            args.run_dir,
+            policy=result.policy_file.name,
+            policy_epoch=result.policy_epoch,
+            episodes=result.episodes,
+            seed=result.seed,
+            success_rate=result.success_rate,
+            ci_low=result.ci_low,
+            ci_high=result.ci_high,
+        )
+        print(f"recorded in {saved}")
     if result.video_path is not None:
         print(f"video: {result.video_path}")
     return 0

@@ -31,6 +31,10 @@ class EvalResult(NamedTuple):
     policy_file: Path
     video_path: Path | None
     """Where the video was written; None if none was asked for or the env cannot render."""
+    seed: int
+    """The evaluation seed the episodes' reset seeds were derived from."""
+    policy_epoch: int
+    """The epoch whose policy was played."""
 
 
 def wilson_interval(successes: int, trials: int, z: float = Z_95) -> tuple[float, float]:
@@ -77,7 +81,7 @@ def evaluate(
         raise ValueError(f"n_envs must be at least 1, got {n_envs}")
     policy_file = _policy_file(run_dir, policy)
     params = read_params(run_dir)
-    agent, _ = load_policy(policy_file)
+    agent, policy_info = load_policy(policy_file)
     seed = agent.config.seed if seed is None else seed
     env, frames = _make_env(params["env_id"], params["env_kwargs"], video_path is not None, video_size)
     recorded = min(video_episodes, episodes) if frames is not None else 0
@@ -102,7 +106,9 @@ def evaluate(
             each.close()
     written = _write_video(Path(video_path), frames, fps) if video_path is not None and frames else None
     low, high = wilson_interval(successes, episodes)
-    return EvalResult(successes / episodes, low, high, episodes, policy_file, written)
+    return EvalResult(
+        successes / episodes, low, high, episodes, policy_file, written, seed, int(policy_info["epoch"])
+    )
 
 
 def _policy_file(run_dir: Path, policy: str) -> Path:

@@ -4,6 +4,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+from dynacloth.cli import main
 from dynacloth.training.evaluate import evaluate
 from dynacloth.training.train import train
 from tests.toy_goal_env import register_toy_env, tiny_config
@@ -14,6 +15,7 @@ SCRIPT = Path(__file__).parents[2] / "scripts" / "keep_runs.py"
 def test_kept_runs_keep_their_layout_and_evaluate_from_the_copy(tmp_path):
     runs = tmp_path / "runs"
     train(register_toy_env(), tiny_config(n_epochs=1), runs / "sweep" / "seed-0", progress_bar=False)
+    assert main(["evaluate", str(runs / "sweep" / "seed-0"), "--episodes", "3", "--save"]) == 0
     (runs / "unfinished").mkdir()
     (runs / "unfinished" / "params.json").write_text("{}")
 
@@ -24,7 +26,8 @@ def test_kept_runs_keep_their_layout_and_evaluate_from_the_copy(tmp_path):
     assert done.returncode == 0, done.stderr
     assert "unfinished: skipped" in done.stdout
     kept = tmp_path / "results" / "sweep" / "seed-0"
-    assert sorted(path.name for path in kept.iterdir()) == ["best_policy.pt", "params.json", "progress.csv"]
+    names = ["best_policy.pt", "evaluations.json", "params.json", "progress.csv"]
+    assert sorted(path.name for path in kept.iterdir()) == names
     assert not (tmp_path / "results" / "unfinished").exists()
     original = evaluate(runs / "sweep" / "seed-0", episodes=10)
     copy = evaluate(kept, episodes=10)

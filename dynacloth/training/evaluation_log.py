@@ -1,0 +1,70 @@
+"""A run folder's record of its evaluations, ``evaluations.json``: what ``dynacloth evaluate --save``
+measured, so a figure quoted from fresh episodes travels with the run's small files
+(``scripts/keep_runs.py`` copies it) and can be re-measured from the same policy, episodes and seed.
+
+The file holds a list with one entry per (policy file, policy epoch, episodes, seed); measuring the same
+again replaces that entry. Evaluations are independent of ``--envs`` (evaluate() acts row by row), so
+it is not part of the key.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from datetime import datetime, timezone
+from pathlib import Path
+from typing import Any
+
+from dynacloth.training.run_info import package_version
+
+EVALUATIONS_FILE = "evaluations.json"
+KEY = ("policy", "policy_epoch", "episodes", "seed")
+"""The fields that say which measurement an entry is."""
+
+
+def read_evaluations(run_dir: str | os.PathLike[str]) -> list[dict[str, Any]]:
+    """The run's recorded evaluations, oldest first; [] when it has none."""
+    path = Path(run_dir) / EVALUATIONS_FILE
+    if not path.is_file():
+        return []
+    entries = json.loads(path.read_text())
+    if not isinstance(entries, list) or not all(isinstance(e, dict) and set(KEY) <= set(e) for e in entries):
+        raise ValueError(f"{path} is not a list of evaluations with the fields {', '.join(KEY)}")
+    return entries
+
+
+def record_evaluation(
+    run_dir: str | os.PathLike[str],
+    *,
+    policy: str,
+    policy_epoch: int,
+    episodes: int,
+    seed: int,
+    success_rate: float,
+    ci_low: float,
+    ci_high: float,
+) -> Path:
+    """Add (or replace) one evaluation in the run's evaluations.json, written atomically."""
+    path = Path(run_dir) / EVALUATIONS_FILE
+    entry = {
+        "policy": policy,
+        "policy_epoch": int(policy_epoch),
+        "episodes": int(episodes),
+        "seed": int(seed),
+        "success_rate": float(success_rate),
+        "ci_low": float(ci_low),
+        "ci_high": float(ci_high),
+        "time": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+        "dynacloth": package_version("dynacloth"),
+    }
+    kept = [e for e in read_evaluations(run_dir) if tuple(e[k] for k in KEY) != tuple(entry[k] for k in KEY)]
+    temporary = path.with_name(path.name + ".tmp")
+    temporary.write_text(json.dumps([*kept, entry], indent=2) + "\n")
+    os.replace(temporary, path)
+    return path
+
+
+def best_policy_evaluation(run_dir: str | os.PathLike[str]) -> dict[str, Any] | None:
+    """The run's evaluation of its best policy on the most episodes (the latest such), or None."""
+    best = [e for e in read_evaluations(run_dir) if e["policy"] == "best_policy.pt"]
+    return max(reversed(best), key=lambda e: e["episodes"]) if best else None

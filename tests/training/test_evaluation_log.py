@@ -1,0 +1,54 @@
+"""evaluations.json keeps one entry per measurement, and `dynacloth evaluate --save` writes it."""
+
+import json
+
+import pytest
+
+from dynacloth.cli import main
+from dynacloth.training.evaluation_log import best_policy_evaluation, read_evaluations, record_evaluation
+
+MEASURED = {"success_rate": 0.9, "ci_low": 0.8, "ci_high": 0.95}
+
+
+def test_a_measurement_made_again_replaces_its_entry(tmp_path):
+    assert read_evaluations(tmp_path) == [] and best_policy_evaluation(tmp_path) is None
+    record_evaluation(tmp_path, policy="best_policy.pt", policy_epoch=7, episodes=100, seed=500, **MEASURED)
+    record_evaluation(tmp_path, policy="best_policy.pt", policy_epoch=7, episodes=20, seed=0, **MEASURED)
+    record_evaluation(tmp_path, policy="last_policy.pt", policy_epoch=9, episodes=200, seed=500, **MEASURED)
+    again = {**MEASURED, "success_rate": 0.91}
+    record_evaluation(tmp_path, policy="best_policy.pt", policy_epoch=7, episodes=100, seed=500, **again)
+
+    entries = read_evaluations(tmp_path)
+    assert [(e["policy"], e["episodes"]) for e in entries] == [
+        ("best_policy.pt", 20),
+        ("last_policy.pt", 200),
+        ("best_policy.pt", 100),
+    ]
+    best = best_policy_evaluation(tmp_path)
+    assert (best["episodes"], best["seed"], best["success_rate"]) == (100, 500, 0.91)
+    assert not list(tmp_path.glob("*.tmp"))
+
+
+def test_a_file_that_is_not_a_list_of_evaluations_is_refused(tmp_path):
+    (tmp_path / "evaluations.json").write_text(json.dumps({"success_rate": 1.0}))
+    with pytest.raises(ValueError, match="not a list of evaluations"):
+        read_evaluations(tmp_path)
+
+
+def test_evaluate_save_records_the_result(tmp_path, capsys):
+    from dynacloth.training.train import train
+    from tests.toy_goal_env import register_toy_env, tiny_config
+
+    train(register_toy_env(), tiny_config(n_epochs=1), tmp_path, progress_bar=False)
+    assert main(["evaluate", str(tmp_path), "--episodes", "4", "--seed", "3"]) == 0
+    assert read_evaluations(tmp_path) == []  # only --save records
+    assert main(["evaluate", str(tmp_path), "--episodes", "4", "--seed", "3", "--save"]) == 0
+    out = capsys.readouterr().out
+    [entry] = read_evaluations(tmp_path)
+    assert (entry["policy"], entry["policy_epoch"], entry["episodes"], entry["seed"]) == (
+        "best_policy.pt",
+        0,
+        4,
+        3,
+    )
+    assert f"success {entry['success_rate']:.3f}" in out and "evaluations.json" in out
