@@ -228,16 +228,7 @@ def run_evaluate(args: argparse.Namespace) -> int:
     if args.save:
         from dynacloth.training.evaluation_log import record_evaluation
 
-        saved = record_evaluation(
-            args.run_dir,
-            policy=result.policy_file.name,
-            policy_epoch=result.policy_epoch,
-            episodes=result.episodes,
-            seed=result.seed,
-            success_rate=result.success_rate,
-            ci_low=result.ci_low,
-            ci_high=result.ci_high,
-        )
+        saved = record_evaluation(args.run_dir, result)
         print(f"recorded in {saved}")
     if result.video_path is not None:
         print(f"video: {result.video_path}")

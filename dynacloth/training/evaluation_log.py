@@ -13,9 +13,12 @@ import json
 import os
 from datetime import datetime, timezone
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from dynacloth.training.run_info import package_version
+
+if TYPE_CHECKING:  # evaluate imports torch; this module is read by the report, which need not
+    from dynacloth.training.evaluate import EvalResult
 
 EVALUATIONS_FILE = "evaluations.json"
 KEY = ("policy", "policy_epoch", "episodes", "seed")
@@ -33,27 +36,18 @@ def read_evaluations(run_dir: str | os.PathLike[str]) -> list[dict[str, Any]]:
     return entries
 
 
-def record_evaluation(
-    run_dir: str | os.PathLike[str],
-    *,
-    policy: str,
-    policy_epoch: int,
-    episodes: int,
-    seed: int,
-    success_rate: float,
-    ci_low: float,
-    ci_high: float,
-) -> Path:
-    """Add (or replace) one evaluation in the run's evaluations.json, written atomically."""
+def record_evaluation(run_dir: str | os.PathLike[str], result: EvalResult) -> Path:
+    """Add (or replace) the entry of evaluate()'s result in the run's evaluations.json, written
+    atomically."""
     path = Path(run_dir) / EVALUATIONS_FILE
     entry = {
-        "policy": policy,
-        "policy_epoch": int(policy_epoch),
-        "episodes": int(episodes),
-        "seed": int(seed),
-        "success_rate": float(success_rate),
-        "ci_low": float(ci_low),
-        "ci_high": float(ci_high),
+        "policy": result.policy_file.name,
+        "policy_epoch": int(result.policy_epoch),
+        "episodes": int(result.episodes),
+        "seed": int(result.seed),
+        "success_rate": float(result.success_rate),
+        "ci_low": float(result.ci_low),
+        "ci_high": float(result.ci_high),
         "time": datetime.now(timezone.utc).isoformat(timespec="seconds"),
         "dynacloth": package_version("dynacloth"),
     }

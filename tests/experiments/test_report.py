@@ -128,13 +128,16 @@ def test_runs_of_v1_are_judged_and_versions_are_not_mixed(tmp_path, capsys) -> N
 
 
 def test_recorded_evaluations_of_best_policies_are_reported_with_their_median(tmp_path) -> None:
+    from pathlib import Path
+
+    from dynacloth.training.evaluate import EvalResult
     from dynacloth.training.evaluation_log import record_evaluation
 
     side_v1 = "dynacloth/SidewaysFold-v1"
     for seed, rate in enumerate((0.93, 0.96, 0.5)):
         run = fake_run(tmp_path / "runs" / f"s{seed}", side_v1, "ddpg-demo-her", seed, [0.2, 0.9, 1.0])
-        measured = {"success_rate": rate, "ci_low": rate - 0.05, "ci_high": rate + 0.03}
-        record_evaluation(run, policy="best_policy.pt", policy_epoch=2, episodes=100, seed=500, **measured)
+        measured = EvalResult(rate, rate - 0.05, rate + 0.03, 100, Path("best_policy.pt"), None, 500, 2)
+        record_evaluation(run, measured)
     fake_run(tmp_path / "runs" / "unevaluated", side_v1, "ddpg-her", 0, [0.0, 0.1])
     assert main(["report", "--ablation", str(tmp_path / "runs"), "--out", str(tmp_path / "report")]) == 0
     report = (tmp_path / "report" / "report.md").read_text()

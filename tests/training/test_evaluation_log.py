@@ -1,22 +1,25 @@
 """evaluations.json keeps one entry per measurement, and `dynacloth evaluate --save` writes it."""
 
 import json
+from pathlib import Path
 
 import pytest
 
 from dynacloth.cli import main
+from dynacloth.training.evaluate import EvalResult
 from dynacloth.training.evaluation_log import best_policy_evaluation, read_evaluations, record_evaluation
 
-MEASURED = {"success_rate": 0.9, "ci_low": 0.8, "ci_high": 0.95}
+
+def measured(policy: str, epoch: int, episodes: int, seed: int, rate: float = 0.9) -> EvalResult:
+    return EvalResult(rate, rate - 0.1, rate + 0.05, episodes, Path(policy), None, seed, epoch)
 
 
 def test_a_measurement_made_again_replaces_its_entry(tmp_path):
     assert read_evaluations(tmp_path) == [] and best_policy_evaluation(tmp_path) is None
-    record_evaluation(tmp_path, policy="best_policy.pt", policy_epoch=7, episodes=100, seed=500, **MEASURED)
-    record_evaluation(tmp_path, policy="best_policy.pt", policy_epoch=7, episodes=20, seed=0, **MEASURED)
-    record_evaluation(tmp_path, policy="last_policy.pt", policy_epoch=9, episodes=200, seed=500, **MEASURED)
-    again = {**MEASURED, "success_rate": 0.91}
-    record_evaluation(tmp_path, policy="best_policy.pt", policy_epoch=7, episodes=100, seed=500, **again)
+    record_evaluation(tmp_path, measured("best_policy.pt", 7, 100, 500))
+    record_evaluation(tmp_path, measured("best_policy.pt", 7, 20, 0))
+    record_evaluation(tmp_path, measured("last_policy.pt", 9, 200, 500))
+    record_evaluation(tmp_path, measured("best_policy.pt", 7, 100, 500, rate=0.91))
 
     entries = read_evaluations(tmp_path)
     assert [(e["policy"], e["episodes"]) for e in entries] == [
