@@ -4,9 +4,8 @@
 # curve (runs/main/learning_curve.png), the best policy's success over 20 fresh episodes, and a video of
 # it (runs/main/diagonal-fold.mp4). Running it again continues the run from its checkpoint.
 # Extra arguments go to `dynacloth train` (e.g. --epochs 30 --seed 1).
-# One torch thread learns while two collector processes play the next two cycles' episodes
-# (DDPGConfig.overlap_collection, n_collectors=2) and a tester process plays the last epoch's test: both
-# cores are busy, and other work on the machine takes only its share.
+# One torch thread learns while a second process plays the next episode (DDPGConfig.overlap_collection):
+# both cores are busy, and other work on the machine takes only its share.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup.sh
@@ -14,7 +13,7 @@ VENV=${DYNACLOTH_VENV:-.venv}
 RUN=runs/main/diagonal-fold-ddpg-demo-her
 EPOCHS=${DYNACLOTH_MAIN_EPOCHS:-10}
 "$VENV/bin/dynacloth" train --task dynacloth/DiagonalFold-v1 --method ddpg-demo-her --seed 0 --epochs "$EPOCHS" \
-    --set n_collectors=2 --out "$RUN" --resume "$@"
+    --out "$RUN" --resume "$@"
 "$VENV/bin/dynacloth" plot "$RUN" --out runs/main --name learning_curve \
     --title "DiagonalFold-v1, DDPG + HER + demonstrations (paper configuration)"
 "$VENV/bin/dynacloth" evaluate "$RUN" --episodes 20 --video runs/main/diagonal-fold.mp4 --video-episodes 2
