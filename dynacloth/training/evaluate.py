@@ -66,9 +66,9 @@ def evaluate(
     a frame every frame_every steps, at video_fps(env, frame_every): the video plays in real time.
     The other episodes are played n_envs at a time, one thread an env; episode k is reset with the same
     seed whatever n_envs is, and each env's action is computed alone (act_row_by_row), so the score does
-    not depend on n_envs or on the video. video_size (width, height)
-    renders the video at that size instead of the env's default, for envs that take render_width and
-    render_height (the cloth envs do); a .gif path writes a GIF.
+    not depend on n_envs or on the video. video_size (width, height) renders the video at that size
+    instead of the env's default, for envs that take render_width and render_height (the cloth envs
+    do); a .gif path writes a GIF.
     """
     run_dir = Path(run_dir)
     if not run_dir.is_dir():

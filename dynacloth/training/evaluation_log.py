@@ -15,6 +15,7 @@ from datetime import datetime, timezone
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from dynacloth.experiments.files import write_text_atomically
 from dynacloth.training.run_info import package_version
 
 if TYPE_CHECKING:  # evaluate imports torch; this module is read by the report, which need not
@@ -52,10 +53,7 @@ def record_evaluation(run_dir: str | os.PathLike[str], result: EvalResult) -> Pa
         "dynacloth": package_version("dynacloth"),
     }
     kept = [e for e in read_evaluations(run_dir) if tuple(e[k] for k in KEY) != tuple(entry[k] for k in KEY)]
-    temporary = path.with_name(path.name + ".tmp")
-    temporary.write_text(json.dumps([*kept, entry], indent=2) + "\n")
-    os.replace(temporary, path)
-    return path
+    return write_text_atomically(path, json.dumps([*kept, entry], indent=2) + "\n")
 
 
 def best_policy_evaluation(run_dir: str | os.PathLike[str]) -> dict[str, Any] | None:
