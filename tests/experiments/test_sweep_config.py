@@ -6,6 +6,7 @@ from pathlib import Path
 
 import pytest
 
+from dynacloth.agents.config import DDPGConfig
 from dynacloth.experiments.sweep.config import load_sweep
 from dynacloth.experiments.sweep.plan import expand_sweep
 from tests.experiments.sweep_files import write_sweep
@@ -60,6 +61,21 @@ def test_set_and_grid_values_reach_each_runs_ddpg_config(tmp_path):
         assert config.polyak == 1.0 and isinstance(config.polyak, float)
 
 
+def test_a_tasks_own_set_reaches_only_its_runs_over_the_shared_set(tmp_path):
+    path = write_sweep(
+        tmp_path,
+        tasks=[ENV_ID, "diagonal-fold"],
+        tables={
+            "set": {"batch_size": 64, "n_collectors": 1},
+            "task_set.diagonal-fold": {"n_collectors": 2, "polyak": 0.5},
+        },
+    )
+    toy, diagonal = expand_sweep(load_sweep(path), tmp_path)
+    assert (toy.config.n_collectors, toy.config.polyak, toy.config.batch_size) == (1, DDPGConfig.polyak, 64)
+    assert (diagonal.config.n_collectors, diagonal.config.polyak, diagonal.config.batch_size) == (2, 0.5, 64)
+    assert diagonal.name == "diagonal-fold/ddpg-her/s0"  # like [set], no folder level
+
+
 def test_command_line_epochs_and_budget_replace_the_files(tmp_path):
     path = write_sweep(tmp_path, max_hours_per_run=2.0)
     [spec] = expand_sweep(load_sweep(path), tmp_path, epochs=9)
@@ -109,6 +125,15 @@ def test_scheduler_needs_come_from_the_config(tmp_path):
         ({"name": "a/b"}, {}, r"name: must be letters, digits"),
         ({}, {"env_kwargs": {"observed_points": 4}}, r"observed_points has its own key"),
         ({}, {"demos": {"sideways-fold": "d.npz"}}, r"demos: \['sideways-fold'\] are not among tasks"),
+        ({}, {"task_set.sideways-fold": {"polyak": 0.5}}, r"task_set: \['sideways-fold'\] are not among"),
+        ({}, {f'task_set."{ENV_ID}"': {"seed": 1}}, r"seed has its own sweep key"),
+        ({}, {f'task_set."{ENV_ID}"': {"gamma": 2.0}}, rf"task {ENV_ID}, method ddpg-her: DDPGConfig.gamma"),
+        ({}, {f'task_set."{ENV_ID}"': {"batch_sise": 1}}, rf"task_set.{ENV_ID}.batch_sise"),
+        (
+            {},
+            {f'task_set."{ENV_ID}"': {"polyak": 0.5}, "grid.set": {"polyak": [0.5, 0.9]}},
+            r"\['polyak'\] appear in both \[task_set.\*\] and \[grid.set\]",
+        ),
     ],
 )
 def test_bad_sweep_files_are_refused_naming_the_file_and_the_key(tmp_path, keys, tables, message):
@@ -154,3 +179,5 @@ def test_the_shipped_studies_expand_as_described(tmp_path, file, runs, methods, 
     assert {spec.config.method for spec in specs} == methods
     assert {spec.env_kwargs["observed_points"] for spec in specs} == points
     assert {spec.config.n_epochs for spec in specs} == ({1} if file == "smoke.toml" else {50})
+    collectors = {(spec.task, spec.config.n_collectors) for spec in specs}
+    assert collectors == {(task, 2 if task == "place-on-table" else 1) for task in sweep.tasks}

@@ -1,8 +1,8 @@
 """Sweep files: a TOML grid of tasks x methods x seeds x observed points x DDPGConfig fields.
 
 A sweep file is read into a typed, validated SweepConfig; every key it may hold is one of SweepConfig's
-fields (``set`` and ``grid.set`` are tables of DDPGConfig fields). Unknown keys, unknown DDPGConfig
-fields and values of the wrong type raise ValueError naming the file and the key.
+fields (``set``, ``task_set.<task>`` and ``grid.set`` are tables of DDPGConfig fields). Unknown keys,
+unknown DDPGConfig fields and values of the wrong type raise ValueError naming the file and the key.
 """
 
 from __future__ import annotations
@@ -33,11 +33,12 @@ SWEEP_KEYS: tuple[str, ...] = (
     "env_kwargs",
     "demos",
     "set",
+    "task_set",
     "grid",
 )
 GRID_KEYS: tuple[str, ...] = ("set",)
 AXIS_FIELDS: dict[str, str] = {"method": "methods", "seed": "seeds", "n_epochs": "epochs"}
-"""DDPGConfig fields that have their own sweep key and may not appear in [set] or [grid.set]."""
+"""DDPGConfig fields that have their own sweep key and may not appear in [set], [task_set.*] or [grid.set]."""
 SAFE_NAME = re.compile(r"^[A-Za-z0-9._-]+$")
 
 
@@ -68,6 +69,9 @@ class SweepConfig:
     """Demonstration file per task for the demo methods; tasks not named record the default demos."""
     fixed: dict[str, Any] = field(default_factory=dict)
     """The [set] table: DDPGConfig fields shared by every run."""
+    task_fixed: dict[str, dict[str, Any]] = field(default_factory=dict)
+    """The [task_set.<task>] tables: DDPGConfig fields of one task's runs, over [set]'s (no folder level,
+    as for [set])."""
     grid: dict[str, tuple[Any, ...]] = field(default_factory=dict)
     """The [grid.set] table: DDPGConfig fields swept over, in file order (each one a folder level)."""
 
@@ -102,7 +106,11 @@ class SweepConfig:
         unknown_tasks = sorted(set(self.demos) - set(self.tasks))
         if unknown_tasks:
             raise ValueError(f"demos: {unknown_tasks} are not among tasks {list(self.tasks)}")
-        for name in (*self.fixed, *self.grid):
+        unknown_tasks = sorted(set(self.task_fixed) - set(self.tasks))
+        if unknown_tasks:
+            raise ValueError(f"task_set: {unknown_tasks} are not among tasks {list(self.tasks)}")
+        task_fields = [name for fields in self.task_fixed.values() for name in fields]
+        for name in (*self.fixed, *task_fields, *self.grid):
             if name in AXIS_FIELDS:
                 raise ValueError(
                     f"{name} has its own sweep key: use {AXIS_FIELDS[name]} = ... instead of [set]"
@@ -110,28 +118,39 @@ class SweepConfig:
         both = sorted(set(self.fixed) & set(self.grid))
         if both:
             raise ValueError(f"{both} appear in both [set] and [grid.set]")
+        both = sorted(set(task_fields) & set(self.grid))
+        if both:
+            raise ValueError(f"{both} appear in both [task_set.*] and [grid.set]")
         for name, values in self.grid.items():
             if not values or len(set(map(repr, values))) != len(values):
                 raise ValueError(f"grid.set.{name}: must be a non-empty list of distinct values")
         self._check_configs()
 
+    def fixed_fields(self, task: str) -> dict[str, Any]:
+        """The DDPGConfig fields every run of ``task`` shares: [set], then its [task_set.<task>]."""
+        return {**self.fixed, **self.task_fixed.get(task, {})}
+
     def _check_configs(self) -> None:
-        """Build the DDPGConfig of every method and grid point once, so a bad value fails on loading."""
-        for method in self.methods:
-            for values in itertools.product(*self.grid.values()):
-                point = dict(zip(self.grid, values, strict=True))
-                fields = {
-                    **self.fixed,
-                    **point,
-                    "method": method,
-                    "seed": self.seeds[0],
-                    "n_epochs": self.epochs,
-                }
-                try:
-                    DDPGConfig(**fields)
-                except ValueError as error:
-                    where = f"method {method}" + (f", grid point {point}" if point else "")
-                    raise ValueError(f"{where}: {error}") from error
+        """Build the DDPGConfig of every task's settings, method and grid point once, so a bad value fails
+        on loading."""
+        settings = {None: self.fixed} | {task: self.fixed_fields(task) for task in self.task_fixed}
+        for task, fixed in settings.items():
+            for method in self.methods:
+                for values in itertools.product(*self.grid.values()):
+                    point = dict(zip(self.grid, values, strict=True))
+                    fields = {
+                        **fixed,
+                        **point,
+                        "method": method,
+                        "seed": self.seeds[0],
+                        "n_epochs": self.epochs,
+                    }
+                    try:
+                        DDPGConfig(**fields)
+                    except ValueError as error:
+                        where = (f"task {task}, " if task else "") + f"method {method}"
+                        where += f", grid point {point}" if point else ""
+                        raise ValueError(f"{where}: {error}") from error
 
 
 def load_sweep(path: str | os.PathLike[str]) -> SweepConfig:
@@ -172,7 +191,11 @@ def sweep_from_table(table: dict[str, Any], default_name: str, base_dir: Path) -
         demos={
             task: base_dir / _require_str(f"demos.{task}", p) for task, p in _table(table, "demos").items()
         },
-        fixed=dict(_field_value(f"set.{name}", name, value) for name, value in _table(table, "set").items()),
+        fixed=_field_table(_table(table, "set"), "set"),
+        task_fixed={
+            task: _field_table(_table(_table(table, "task_set"), task, "task_set."), f"task_set.{task}")
+            for task in _table(table, "task_set")
+        },
         grid=grid,
     )
 
@@ -228,6 +251,10 @@ def _field_value(key: str, name: str, value: Any) -> tuple[str, Any]:
     except ValueError as error:
         raise ValueError(f"{key}: {error}") from error
     return field_name, converted
+
+
+def _field_table(table: dict[str, Any], key: str) -> dict[str, Any]:
+    return dict(_field_value(f"{key}.{name}", name, value) for name, value in table.items())
 
 
 def _field_values(key: str, name: str, values: Any) -> tuple[str, tuple[Any, ...]]:

@@ -150,12 +150,12 @@ def _check_fits(specs: list[RunSpec], resources: dict[str, float], strict: bool)
             have = resources.get(kind, 0.0)
             if need > have:
                 message = (
-                    f"run {spec.name} needs {need} {kind}s (n_rollout_envs + 1 with "
+                    f"run {spec.name} needs {need} {kind}s (n_rollout_envs x n_collectors, + 1 with "
                     f"overlap_collection; device) but Ray has {have:g}"
                 )
                 if strict:
                     raise ValueError(
-                        message + ": lower n_rollout_envs, set overlap_collection=false, or give Ray more "
-                        "with --num-cpus"
+                        message + ": lower n_rollout_envs or n_collectors, set overlap_collection=false, "
+                        "give Ray more with --num-cpus, or use --engine local"
                     )
                 print(f"warning: {message}; it waits until the cluster has them")

@@ -81,7 +81,13 @@ def expand_sweep(
     )
     for task, method, points, grid_values, seed in axes:
         grid_point = dict(zip(grid_names, grid_values, strict=True))
-        values = {**sweep.fixed, **grid_point, "method": method, "seed": seed, "n_epochs": n_epochs}
+        values = {
+            **sweep.fixed_fields(task),
+            **grid_point,
+            "method": method,
+            "seed": seed,
+            "n_epochs": n_epochs,
+        }
         try:
             config = DDPGConfig(**values)
         except (TypeError, ValueError) as error:
