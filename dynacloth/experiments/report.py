@@ -286,7 +286,8 @@ def write_report(
             )
             scores: Scores = {}
         else:
-            all_runs += runs
+            seen = {run.run_dir.resolve() for run in all_runs}
+            all_runs += [run for run in runs if run.run_dir.resolve() not in seen]
             versions = sorted({split_version(run.env_id)[1] for run in all_runs})
             if len(versions) > 1:
                 raise ValueError(

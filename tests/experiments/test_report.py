@@ -112,6 +112,20 @@ def test_compute_table_sums_cpu_time_where_runs_record_it(tmp_path) -> None:
     assert "16,000 env steps over 2 runs; 1.0 h of CPU time (1 of the runs record it)" in table
 
 
+def test_the_ablations_8_point_runs_serve_the_observation_study_and_count_once(tmp_path) -> None:
+    ablation, observation = tmp_path / "ablation", tmp_path / "observation"
+    for seed in range(2):
+        fake_run(ablation / "dh" / "p8" / f"s{seed}", DIAG, "ddpg-demo-her", seed, [0.5, 1.0], points=8)
+        fake_run(ablation / "her" / "p8" / f"s{seed}", DIAG, "ddpg-her", seed, [0.5, 0.9], points=8)
+        fake_run(observation / "p4" / f"s{seed}", DIAG, "ddpg-demo-her", seed, [0.1, 0.4], points=4)
+    args = ["report", "--ablation", str(ablation), "--observation", str(observation), str(ablation / "dh")]
+    assert main([*args, "--out", str(tmp_path / "report")]) == 0
+    report = (tmp_path / "report" / "report.md").read_text()
+    assert "over 6 runs" in report  # not 8: the two 8-point runs are listed once under Compute
+    line = next(line for line in report.splitlines() if "as well as 4 on every task" in line)
+    assert "DiagonalFold 8 points: 0.75; DiagonalFold 4 points: 0.25" in line
+
+
 def test_runs_of_v1_are_judged_and_versions_are_not_mixed(tmp_path, capsys) -> None:
     side_v1 = "dynacloth/SidewaysFold-v1"
     for seed, curve in enumerate(([0.2, 0.9, 1.0, 0.9], [0.1, 0.8, 0.9, 1.0])):

@@ -168,7 +168,7 @@ def test_demo_paths_are_relative_to_the_sweep_file(tmp_path):
     ("file", "runs", "methods", "points"),
     [
         ("ablation.toml", 36, {"ddpg", "ddpg-her", "ddpg-demo", "ddpg-demo-her"}, {8}),
-        ("observation.toml", 27, {"ddpg-demo-her"}, {4, 8, 12}),
+        ("observation.toml", 18, {"ddpg-demo-her"}, {4, 12}),
         ("smoke.toml", 2, {"ddpg-her", "ddpg-demo-her"}, {8}),
     ],
 )
