@@ -8,7 +8,9 @@ SOURCE, so that `dynacloth evaluate`, `plot`, `aggregate` and `report` work on D
     python scripts/keep_runs.py runs/speed results/diagonal-fold-v1 [--last]
 
 Only runs that have finished an epoch (they hold progress.csv and best_policy.pt) are copied; each
-file is written through a temporary name, so an interrupted copy leaves no half-written file.
+file is written through a temporary name, so an interrupted copy leaves no half-written file. The copy
+mirrors the run: a kept file the run does not hold (yet) is removed from its copy, so a run copied over
+an earlier one at the same place never keeps the earlier run's evaluations.
 """
 
 from __future__ import annotations
@@ -37,6 +39,8 @@ def keep(run: Path, source: Path, dest: Path, names: tuple[str, ...]) -> Path | 
             temporary = target / (name + ".tmp")
             shutil.copyfile(run / name, temporary)
             os.replace(temporary, target / name)
+        else:
+            (target / name).unlink(missing_ok=True)
     return target
 
 

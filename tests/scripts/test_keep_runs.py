@@ -34,6 +34,19 @@ def test_kept_runs_keep_their_layout_and_evaluate_from_the_copy(tmp_path):
     assert copy.success_rate == original.success_rate
 
 
+def test_a_run_copied_over_an_earlier_copy_drops_the_earlier_runs_evaluations(tmp_path):
+    results = tmp_path / "results"
+    old, new = tmp_path / "old" / "s0", tmp_path / "new" / "s0"
+    for run in (old, new):
+        train(register_toy_env(), tiny_config(n_epochs=1), run, progress_bar=False)
+    assert main(["evaluate", str(old), "--episodes", "3", "--save"]) == 0
+    for source in (old.parent, new.parent):
+        done = subprocess.run([sys.executable, str(SCRIPT), str(source), str(results)], capture_output=True)
+        assert done.returncode == 0, done.stderr
+    assert not (results / "s0" / "evaluations.json").exists()
+    assert (results / "s0" / "params.json").read_text() == (new / "params.json").read_text()
+
+
 def test_a_missing_source_is_a_clear_error(tmp_path):
     done = subprocess.run(
         [sys.executable, str(SCRIPT), str(tmp_path / "nope"), str(tmp_path)], capture_output=True, text=True
