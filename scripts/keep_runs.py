@@ -8,14 +8,16 @@ SOURCE, so that `dynacloth evaluate`, `plot`, `aggregate` and `report` work on D
     python scripts/keep_runs.py runs/speed results/diagonal-fold-v1 [--last]
 
 Only runs that have finished an epoch (they hold progress.csv and best_policy.pt) are copied; each
-file is written through a temporary name, so an interrupted copy leaves no half-written file. The copy
-mirrors the run: a kept file the run does not hold (yet) is removed from its copy, so a run copied over
-an earlier one at the same place never keeps the earlier run's evaluations.
+file is written through a temporary name, so an interrupted copy leaves no half-written file. A copy of
+another run at the same place (params.json says it started at another time) loses the files this run
+does not hold, so it never keeps that run's evaluations; a copy of the same run keeps the evaluations
+made on the copy.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import shutil
 from pathlib import Path
@@ -34,14 +36,21 @@ def keep(run: Path, source: Path, dest: Path, names: tuple[str, ...]) -> Path | 
         return None
     target = dest / run.relative_to(source)
     target.mkdir(parents=True, exist_ok=True)
+    another_run = started(target) not in (None, started(run))
     for name in names:
         if (run / name).is_file():
             temporary = target / (name + ".tmp")
             shutil.copyfile(run / name, temporary)
             os.replace(temporary, target / name)
-        else:
+        elif another_run:
             (target / name).unlink(missing_ok=True)
     return target
+
+
+def started(run: Path) -> str | None:
+    """When the run in this folder started (its params.json), or None where there is none."""
+    path = run / "params.json"
+    return json.loads(path.read_text()).get("started") if path.is_file() else None
 
 
 def main() -> None:

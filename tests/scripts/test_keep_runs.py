@@ -1,5 +1,6 @@
 """scripts/keep_runs.py keeps what a figure needs, and the kept copy evaluates like the run."""
 
+import json
 import subprocess
 import sys
 from pathlib import Path
@@ -34,15 +35,23 @@ def test_kept_runs_keep_their_layout_and_evaluate_from_the_copy(tmp_path):
     assert copy.success_rate == original.success_rate
 
 
-def test_a_run_copied_over_an_earlier_copy_drops_the_earlier_runs_evaluations(tmp_path):
+def test_a_copy_keeps_its_own_evaluations_of_the_same_run_but_not_another_runs(tmp_path):
     results = tmp_path / "results"
     old, new = tmp_path / "old" / "s0", tmp_path / "new" / "s0"
     for run in (old, new):
         train(register_toy_env(), tiny_config(n_epochs=1), run, progress_bar=False)
-    assert main(["evaluate", str(old), "--episodes", "3", "--save"]) == 0
-    for source in (old.parent, new.parent):
+    params = json.loads((new / "params.json").read_text())
+    (new / "params.json").write_text(json.dumps({**params, "started": "a later start"}))
+
+    def keep(source: Path) -> None:
         done = subprocess.run([sys.executable, str(SCRIPT), str(source), str(results)], capture_output=True)
         assert done.returncode == 0, done.stderr
+
+    keep(old.parent)
+    assert main(["evaluate", str(results / "s0"), "--episodes", "3", "--save"]) == 0
+    keep(old.parent)  # the same run again: the evaluation made on the copy stays
+    assert (results / "s0" / "evaluations.json").is_file()
+    keep(new.parent)  # another run at the same place: that evaluation was not of it
     assert not (results / "s0" / "evaluations.json").exists()
     assert (results / "s0" / "params.json").read_text() == (new / "params.json").read_text()
 
