@@ -45,16 +45,18 @@ PRESETS: dict[str, dict[str, Any]] = {
 
 
 class TimedEnv(gym.Wrapper):
-    """Accumulates the wall time spent inside step()."""
+    """Accumulates the wall time spent inside step(), and counts the steps."""
 
     def __init__(self, env: gym.Env) -> None:
         super().__init__(env)
         self.step_seconds = 0.0
+        self.steps = 0
 
     def step(self, action):
         start = time.perf_counter()
         out = self.env.step(action)
         self.step_seconds += time.perf_counter() - start
+        self.steps += 1
         return out
 
 
@@ -82,9 +84,10 @@ def time_epoch(env_id: str, values: dict[str, Any], cycles: int) -> dict[str, fl
         trainer.submit_test(0)
         trainer.finish_test()  # starting the tester is a one-off cost of a run, too
     for env in envs:
-        env.step_seconds = 0.0
+        env.step_seconds, env.steps = 0.0, 0
     row = overlapped_epoch(trainer) if config.overlap_test else trainer.run_epoch(0)
     physics = sum(env.step_seconds for env in envs)
+    physics_steps = sum(env.steps for env in envs)
     trainer.close()
     for env in envs:
         env.close()
@@ -99,6 +102,7 @@ def time_epoch(env_id: str, values: dict[str, Any], cycles: int) -> dict[str, fl
         "learn": row["time/learn_s"],
         "test": row["time/test_s"],
         "physics": physics,
+        "physics_steps": physics_steps,
         "updates_per_s": cycles * config.n_batches / row["time/learn_s"],
         "full_epoch": per_cycle * DDPGConfig.n_cycles + test_part,
     }

@@ -16,4 +16,6 @@ def test_each_setting_gets_its_epoch_and_split_timed() -> None:
         assert timing["full_epoch"] > timing["epoch"]  # 20 cycles take longer than 2
     # In line, the test is part of the epoch; overlapped, it runs beside the cycles.
     assert serial["epoch"] >= serial["test"]
-    assert overlapped["physics"] < serial["physics"]  # the tester's and collector's steps are not here
+    # The tester's and the collector's steps are not in this process (counted, not timed: timings of a
+    # shared machine are noise).
+    assert 0 < overlapped["physics_steps"] < serial["physics_steps"]
