@@ -115,12 +115,10 @@ class SweepConfig:
                 raise ValueError(
                     f"{name} has its own sweep key: use {AXIS_FIELDS[name]} = ... instead of [set]"
                 )
-        both = sorted(set(self.fixed) & set(self.grid))
-        if both:
-            raise ValueError(f"{both} appear in both [set] and [grid.set]")
-        both = sorted(set(task_fields) & set(self.grid))
-        if both:
-            raise ValueError(f"{both} appear in both [task_set.*] and [grid.set]")
+        for table, names in (("[set]", self.fixed), ("[task_set.*]", task_fields)):
+            both = sorted(set(names) & set(self.grid))
+            if both:
+                raise ValueError(f"{both} appear in both {table} and [grid.set]")
         for name, values in self.grid.items():
             if not values or len(set(map(repr, values))) != len(values):
                 raise ValueError(f"grid.set.{name}: must be a non-empty list of distinct values")
