@@ -97,6 +97,7 @@ def add_evaluate_parser(subparsers: Any) -> argparse.ArgumentParser:
         action="store_true",
         help="record the result in RUN_DIR/evaluations.json (kept with the run's small files)",
     )
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     parser.set_defaults(func=run_evaluate)
     return parser
 
@@ -216,6 +217,7 @@ def run_evaluate(args: argparse.Namespace) -> int:
             frame_every=args.frame_every,
             n_envs=args.envs,
             video_size=args.video_size,
+            progress=not args.no_progress,
         )
     except (ValueError, FileNotFoundError) as error:
         print(f"dynacloth evaluate: error: {error}", file=sys.stderr)

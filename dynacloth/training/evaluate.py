@@ -10,6 +10,7 @@ from typing import Any, NamedTuple
 
 import gymnasium as gym
 import numpy as np
+from tqdm import tqdm
 
 from dynacloth.training.checkpoint import BEST_POLICY_FILE, LAST_POLICY_FILE, load_policy
 from dynacloth.training.rollout import EVAL_STREAM, env_horizon, episode_seed, run_episodes
@@ -58,6 +59,7 @@ def evaluate(
     frame_every: int = VIDEO_FRAME_EVERY,
     n_envs: int = 2,
     video_size: tuple[int, int] | None = None,
+    progress: bool = False,
 ) -> EvalResult:
     """Run `episodes` noise-free episodes of run_dir's best (falling back to last) or last policy.
 
@@ -68,7 +70,7 @@ def evaluate(
     seed whatever n_envs is, and each env's action is computed alone (act_row_by_row), so the score does
     not depend on n_envs or on the video. video_size (width, height) renders the video at that size
     instead of the env's default, for envs that take render_width and render_height (the cloth envs
-    do); a .gif path writes a GIF.
+    do); a .gif path writes a GIF. progress shows a bar over the episodes with the successes so far.
     """
     run_dir = Path(run_dir)
     if not run_dir.is_dir():
@@ -87,6 +89,7 @@ def evaluate(
     recorded = min(video_episodes, episodes) if frames is not None else 0
     extra = min(n_envs, episodes) - 1
     envs = [env] + [gym.make(params["env_id"], **params["env_kwargs"]) for _ in range(extra)]
+    bar = tqdm(total=episodes, desc="evaluating", unit="episode", disable=not progress)
     try:
         horizon = env_horizon(env)
         seeds = [episode_seed(seed, EVAL_STREAM, index) for index in range(episodes)]
@@ -100,10 +103,13 @@ def evaluate(
                 envs, agent.act_row_by_row, group, horizon, recording, frame_every=frame_every
             )
             successes += int(batch.is_success[:, -1].sum())
+            bar.update(len(group))
+            bar.set_postfix_str(f"{successes} solved", refresh=False)
         fps = video_fps(env, frame_every)
     finally:
         for each in envs:
             each.close()
+        bar.close()
     written = _write_video(Path(video_path), frames, fps) if video_path is not None and frames else None
     low, high = wilson_interval(successes, episodes)
     return EvalResult(

@@ -90,7 +90,10 @@ def test_train_then_evaluate_from_the_command_line(tmp_path, small_runs, capsys)
     assert run([*train_argv(2), "--resume"]) == 0
     assert [row["epoch"] for row in read_progress(out / "progress.csv")] == [0, 1]
     assert run(["evaluate", str(out), "--episodes", "5"]) == 0
-    assert "95% CI" in capsys.readouterr().out
+    printed = capsys.readouterr()
+    assert "95% CI" in printed.out and "evaluating" in printed.err and "5/5" in printed.err
+    assert run(["evaluate", str(out), "--episodes", "5", "--no-progress"]) == 0
+    assert "evaluating" not in capsys.readouterr().err
     assert run(train_argv(2)) == 2
     assert "resume" in capsys.readouterr().err
     assert run(["evaluate", str(tmp_path / "nothing"), "--episodes", "5"]) == 2
