@@ -232,3 +232,18 @@ def test_the_default_engine_is_ray_when_installed_else_local_with_a_note(monkeyp
     monkeypatch.setattr(sweep_engine, "ray_available", lambda: True)
     assert sweep_engine.choose_engine(None) == ("ray", None)
     assert sweep_engine.choose_engine("local") == ("local", None)
+
+
+def test_only_selects_runs_by_grid_point_and_refuses_what_matches_nothing(tmp_path, capsys):
+    path = write_sweep(tmp_path, methods=["ddpg", "ddpg-her"], seeds=[0, 1, 2])
+    assert sweep_cli(path, tmp_path, "--dry-run", "--only", "method=ddpg-her", "--only", "seed=0,2") == 0
+    printed = capsys.readouterr().out
+    listed = [line.split(" | ")[0].lstrip("| ") for line in printed.splitlines() if "PointReach" in line]
+    assert listed == ["dynacloth-test-PointReach-v0/ddpg-her/s0", "dynacloth-test-PointReach-v0/ddpg-her/s2"]
+    assert "2 runs under" in printed
+    assert sweep_cli(path, tmp_path, "--dry-run", "--only", "seed=7") == 2
+    assert "no run of the sweep matches" in capsys.readouterr().err
+    assert sweep_cli(path, tmp_path, "--dry-run", "--only", "colour=red") == 2
+    assert "no field 'colour'" in capsys.readouterr().err
+    assert sweep_cli(path, tmp_path, "--dry-run", "--only", "seed") == 2
+    assert "expected FIELD=VALUE" in capsys.readouterr().err

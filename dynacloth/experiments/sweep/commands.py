@@ -44,6 +44,14 @@ def add_sweep_parser(subparsers: Any) -> argparse.ArgumentParser:
         help="wall-time budget per run over all invocations (default: the file's; none: no limit)",
     )
     parser.add_argument("--out", type=Path, default=DEFAULT_SWEEP_OUT, help="folder holding sweep folders")
+    parser.add_argument(
+        "--only",
+        action="append",
+        default=[],
+        metavar="FIELD=VALUE[,VALUE...]",
+        help="train only the runs whose task, method, observed_points, seed or grid field has one of these "
+        "values (repeatable; every filter must match), e.g. --only method=ddpg-demo-her --only seed=0,1",
+    )
     parser.add_argument("--dry-run", action="store_true", help="list the runs and their state; train nothing")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     parser.set_defaults(func=run_sweep_command)
@@ -53,7 +61,7 @@ def add_sweep_parser(subparsers: Any) -> argparse.ArgumentParser:
 def run_sweep_command(args: argparse.Namespace) -> int:
     from dynacloth.experiments.sweep.config import load_sweep
     from dynacloth.experiments.sweep.engine import choose_engine, run_sweep
-    from dynacloth.experiments.sweep.plan import expand_sweep
+    from dynacloth.experiments.sweep.plan import expand_sweep, select_runs
     from dynacloth.experiments.sweep.summary import summary_table, write_summary
 
     sweep = load_sweep(args.sweep_file)
@@ -64,6 +72,7 @@ def run_sweep_command(args: argparse.Namespace) -> int:
     if args.epochs is not None and args.epochs < 0:
         raise ValueError(f"--epochs: must be non-negative, got {args.epochs}")
     specs = expand_sweep(sweep, args.out, epochs=args.epochs, max_hours_per_run=args.max_hours_per_run)
+    specs = select_runs(specs, args.only)
     sweep_dir = args.out.resolve() / sweep.name
     if args.dry_run:
         print(plan_table(specs), end="")
@@ -90,6 +99,7 @@ def run_sweep_command(args: argparse.Namespace) -> int:
         "sweep_file": str(args.sweep_file.resolve()),
         "engine": engine,
         "address": args.address,
+        "only": args.only,
         "epochs": specs[0].config.n_epochs if specs else sweep.epochs,
         "max_seconds_per_run": specs[0].max_seconds if specs else None,
         "wall_seconds": time.perf_counter() - start,
