@@ -122,6 +122,7 @@ def select_runs(specs: list[RunSpec], only: list[str]) -> list[RunSpec]:
     ``method=ddpg-her``, ``seed=0,1``): values compare as the run folder names write them, so
     ``observed_points=8`` and ``lr=0.001`` match. An unknown field, a malformed filter or one that no run
     matches is refused."""
+    fields = sorted({field for spec in specs for field in spec.point})
     selected = specs
     for text in only:
         name, sep, values = text.partition("=")
@@ -129,7 +130,6 @@ def select_runs(specs: list[RunSpec], only: list[str]) -> list[RunSpec]:
         wanted = {value.strip() for value in values.split(",") if value.strip()}
         if not sep or not name or not wanted:
             raise ValueError(f"--only {text!r}: expected FIELD=VALUE[,VALUE...], e.g. method=ddpg-demo-her")
-        fields = sorted({field for spec in specs for field in spec.point})
         if name not in fields:
             raise ValueError(f"--only {text!r}: the sweep's runs have no field {name!r}; fields: {fields}")
         selected = [spec for spec in selected if _format_value(spec.point[name]) in wanted]
