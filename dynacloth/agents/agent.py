@@ -24,6 +24,8 @@ class EnvDims(NamedTuple):
     obs: int
     goal: int
     action: int
+    grip_dim: int | None = None
+    """Index of the action's binary grip command (closed when > 0), if it has one."""
 
 
 class UpdateStats(NamedTuple):
@@ -70,6 +72,11 @@ class DDPGAgent:
         self.actor_optimiser = torch.optim.Adam(self.actor.parameters(), lr=config.actor_lr, **fused)
         self.critic_optimiser = torch.optim.Adam(self.critic.parameters(), lr=config.critic_lr, **fused)
         self.clip_return = 1.0 / (1.0 - config.gamma) if config.clip_return else math.inf
+        penalised = torch.ones(dims.action, device=self.device)
+        if not config.penalise_grip and dims.grip_dim is not None:
+            penalised[dims.grip_dim] = 0.0
+        self._penalised_actions = penalised
+        """1 for each action dimension the action penalty covers, 0 for one it leaves out."""
 
     def _tensor(self, array: np.ndarray) -> torch.Tensor:
         array = np.asarray(array, dtype=np.float32)
@@ -143,7 +150,9 @@ class DDPGAgent:
             bc = losses.bc_loss(pi[demo], action[demo], passed if c.q_filter else torch.ones_like(passed))
         else:
             passed = bc = torch.zeros((), device=self.device)
-        actor_loss = losses.actor_loss(q_pi, pi, bc, c.max_u, c.action_l2, c.q_weight, c.bc_weight)
+        actor_loss = losses.actor_loss(
+            q_pi, pi, bc, c.max_u, c.action_l2, c.q_weight, c.bc_weight, self._penalised_actions
+        )
         self.actor_optimiser.zero_grad()
         actor_loss.backward()
         self.actor_optimiser.step()

@@ -49,6 +49,10 @@ class DDPGConfig:
     """Action bound: actor outputs max_u * tanh(.), the critic sees action / max_u."""
     action_l2: float = 1.0
     """Weight of the mean squared (normalised) action penalty inside the actor loss."""
+    penalise_grip: bool = True
+    """Whether the action penalty covers the grip command too (the authors' code penalises every action
+    dimension). A grip closes when its command is > 0, so the penalty pulls it toward the threshold
+    where it flips; False leaves the grip out (its column counts as 0 in the penalty's mean)."""
     clip_return: bool = True
     """Clip TD targets to [-1 / (1 - gamma), 0], the range of returns of 0/-1 rewards."""
 

@@ -23,9 +23,11 @@ def q_objective(q_pi: torch.Tensor) -> torch.Tensor:
     return -torch.mean(q_pi)
 
 
-def action_penalty(pi: torch.Tensor, max_u: float) -> torch.Tensor:
-    """mean((pi / max_u)²) over rows and action dimensions."""
-    return torch.mean(torch.square(pi / max_u))
+def action_penalty(pi: torch.Tensor, max_u: float, penalised: torch.Tensor | None = None) -> torch.Tensor:
+    """mean((pi / max_u)²) over rows and action dimensions; with ``penalised`` (one 0/1 weight per action
+    dimension), a dimension weighted 0 counts as 0 in that mean, so the others keep their weight."""
+    square = torch.square(pi / max_u)
+    return torch.mean(square if penalised is None else square * penalised)
 
 
 def q_filter_mask(q_demo_action: torch.Tensor, q_policy_action: torch.Tensor) -> torch.Tensor:
@@ -46,6 +48,8 @@ def actor_loss(
     action_l2: float,
     q_weight: float,
     bc_weight: float,
+    penalised: torch.Tensor | None = None,
 ) -> torch.Tensor:
     """lambda1 * (-mean Q + action_l2 * mean((pi / max_u)²)) + lambda2 * L_BC."""
-    return q_weight * (q_objective(q_pi) + action_l2 * action_penalty(pi, max_u)) + bc_weight * bc
+    penalty = action_penalty(pi, max_u, penalised)
+    return q_weight * (q_objective(q_pi) + action_l2 * penalty) + bc_weight * bc

@@ -45,10 +45,14 @@ def env_dims(env: gym.Env) -> EnvDims:
         raise ValueError(f"expected a goal env with a Dict observation space, got {space}")
     if not isinstance(env.action_space, gym.spaces.Box):
         raise ValueError(f"expected a Box action space, got {env.action_space}")
+    action = int(np.prod(env.action_space.shape))
+    # The cloth tasks with a grip command put it last in the action.
+    grip = bool(getattr(env.unwrapped, "grip_action", False))
     return EnvDims(
         obs=int(np.prod(space["observation"].shape)),
         goal=int(np.prod(space["desired_goal"].shape)),
-        action=int(np.prod(env.action_space.shape)),
+        action=action,
+        grip_dim=action - 1 if grip else None,
     )
 
 

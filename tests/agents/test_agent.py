@@ -135,6 +135,20 @@ def test_without_q_filter_every_demo_row_is_cloned():
     assert stats.actor_loss == pytest.approx(expected, rel=1e-5)
 
 
+def test_the_grip_command_can_be_left_out_of_the_action_penalty():
+    dims = EnvDims(obs=4, goal=2, action=3, grip_dim=2)
+    for penalise_grip, penalised_columns in ((True, slice(None)), (False, slice(0, 2))):
+        torch.manual_seed(0)
+        agent = DDPGAgent(small_config(method="ddpg-her", penalise_grip=penalise_grip), dims)
+        batch = random_batch(32)
+        with torch.no_grad():
+            pi = agent.actor(*agent._inputs(batch.obs, batch.goal))
+        # The left-out column counts as 0 in the mean: the other columns keep their weight.
+        expected_penalty = (pi[:, penalised_columns] ** 2).sum().item() / pi.numel()
+        stats = agent.train_step(batch, n_demo=0)  # without demos: actor loss = -mean Q + penalty
+        assert stats.actor_loss + stats.mean_q == pytest.approx(expected_penalty, rel=1e-4)
+
+
 def test_no_demo_rows_report_nan_bc_statistics():
     torch.manual_seed(0)
     stats = DDPGAgent(small_config(method="ddpg-her"), DIMS).train_step(random_batch(32), n_demo=0)

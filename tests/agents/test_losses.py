@@ -42,5 +42,11 @@ def test_actor_loss_combines_the_terms_with_lambda1_and_lambda2():
     assert losses.action_penalty(pi, max_u=2.0).item() == pytest.approx((0.0625 + 0.25) / 2)
 
 
+def test_a_dimension_left_out_of_the_action_penalty_counts_as_zero():
+    pi = torch.tensor([[0.5, 1.0], [-1.0, -0.5]])
+    penalty = losses.action_penalty(pi, max_u=1.0, penalised=torch.tensor([1.0, 0.0]))
+    assert penalty.item() == pytest.approx((0.25 + 1.0) / 4)
+
+
 def test_critic_loss_is_the_mean_squared_error():
     assert losses.critic_loss(torch.tensor([0.0, -2.0]), torch.tensor([-1.0, -1.0])).item() == 1.0

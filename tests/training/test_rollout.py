@@ -53,7 +53,7 @@ def test_reward_fn_is_the_envs_batched_compute_reward():
     achieved = np.zeros((5, 2), dtype=np.float32)
     desired = np.array([[0, 0], [0.1, 0], [0.2, 0], [1, 1], [0, 0.14]], dtype=np.float32)
     np.testing.assert_array_equal(reward_fn(achieved, desired), [0, 0, -1, -1, 0])
-    assert env_dims(env) == (2, 2, 2)
+    assert env_dims(env) == (2, 2, 2, None)
     assert env_horizon(env) == HORIZON
 
 
@@ -114,3 +114,11 @@ def test_frames_are_the_reset_every_nth_step_and_the_last(every):
     assert len(frames) == 1 + -(-HORIZON // every)  # 1 + ceil(T / every), as FrameSink
     with pytest.raises(ValueError, match="frame_every"):
         run_episodes([env], towards_goal, [0], HORIZON, frames, frame_every=0)
+
+
+@pytest.mark.parametrize(("task", "grip_dim"), [("DiagonalFold-v1", 3), ("PlaceOnTable-v1", None)])
+def test_env_dims_name_the_grip_command_of_the_cloth_tasks(task, grip_dim):
+    env = gym.make(f"dynacloth/{task}")
+    assert env_dims(env).grip_dim == grip_dim
+    assert env_dims(env).action == (4 if grip_dim is not None else 3)
+    env.close()
