@@ -1,0 +1,122 @@
+"""How a trained policy uses its grip, episode by episode, on the folding tasks.
+
+For each of the first N episodes that `dynacloth evaluate RUN --seed SEED` plays (same reset seeds,
+noise-free policy), this prints the step the gripper first holds a node and the step it first lets go
+of it, the closest and the final distance of the goal points, and success; then a summary: how many
+episodes let go, and the success of those that did and of those that held to the end.
+
+    python scripts/grasp_timeline.py RUN [--episodes 20] [--seed 500] [--policy best|last|FILE]
+
+A policy that solves the task by holding the corner to the end and one that flings it and lets go can
+have the same test success at one epoch and very different futures; this tells them apart.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+
+import dynacloth  # noqa: F401  (registers the environments)
+from dynacloth.envs.base import goal_distance
+from dynacloth.training.checkpoint import BEST_POLICY_FILE, LAST_POLICY_FILE, load_policy
+from dynacloth.training.rollout import EVAL_STREAM, env_horizon, episode_seed
+
+
+@dataclass(frozen=True)
+class GraspRecord:
+    """One episode's use of the grip (steps count from 0; None: never happened)."""
+
+    episode: int
+    success: bool
+    first_hold: int | None
+    first_release: int | None
+    """First step after a hold at which the gripper holds nothing."""
+    closest: float
+    """Smallest, over the episode's steps, of the largest goal-point distance (m)."""
+    final: float
+    """Largest goal-point distance at the last step (m)."""
+
+
+def policy_path(run_dir: Path, policy: str) -> Path:
+    names = {"best": BEST_POLICY_FILE, "last": LAST_POLICY_FILE}
+    path = run_dir / names[policy] if policy in names else Path(policy)
+    if not path.is_file():
+        raise FileNotFoundError(f"no policy file {path}")
+    return path
+
+
+def grasp_timeline(run_dir: Path, episodes: int, seed: int, policy: str = "best") -> list[GraspRecord]:
+    params = json.loads((run_dir / "params.json").read_text())
+    agent, _ = load_policy(policy_path(run_dir, policy))
+    env = gym.make(params["env_id"], **params["env_kwargs"])
+    if not getattr(env.unwrapped, "grip_action", False):
+        raise ValueError(f"{params['env_id']} has no grip command: its grippers hold the cloth throughout")
+    records = []
+    try:
+        horizon = env_horizon(env)
+        for index in range(episodes):
+            obs, info = env.reset(seed=episode_seed(seed, EVAL_STREAM, index))
+            first_hold = first_release = None
+            closest = final = np.inf
+            for step in range(horizon):
+                action = agent.act_row_by_row(obs["observation"][None], obs["desired_goal"][None])[0]
+                obs, _, _, truncated, info = env.step(action)
+                holding = bool(np.any(env.unwrapped.world.grasped_nodes >= 0))
+                if holding and first_hold is None:
+                    first_hold = step
+                if not holding and first_hold is not None and first_release is None:
+                    first_release = step
+                final = float(np.max(goal_distance(obs["achieved_goal"], obs["desired_goal"])))
+                closest = min(closest, final)
+                if truncated:
+                    break
+            success = bool(info["is_success"])
+            records.append(GraspRecord(index, success, first_hold, first_release, closest, final))
+    finally:
+        env.close()
+    return records
+
+
+def summary(records: list[GraspRecord]) -> str:
+    released = [r for r in records if r.first_release is not None]
+    held = [r for r in records if r.first_hold is not None and r.first_release is None]
+
+    def rate(group: list[GraspRecord]) -> str:
+        return f"{sum(r.success for r in group)}/{len(group)} solved" if group else "none"
+
+    steps = f", median step {int(np.median([r.first_release for r in released]))}" if released else ""
+    return (
+        f"{sum(r.success for r in records)}/{len(records)} solved; "
+        f"let go during the episode: {len(released)} ({rate(released)}{steps}); "
+        f"held to the end: {len(held)} ({rate(held)})"
+    )
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("run", type=Path, help="a run folder (params.json and a policy file)")
+    parser.add_argument("--episodes", type=int, default=20)
+    parser.add_argument("--seed", type=int, default=500, help="evaluation seed, as dynacloth evaluate's")
+    parser.add_argument("--policy", default="best", help="best, last or a policy file")
+    args = parser.parse_args()
+    if args.episodes < 1:
+        parser.error("--episodes must be at least 1")
+    records = grasp_timeline(args.run, args.episodes, args.seed, args.policy)
+    print("episode  solved  first hold  first release  closest (cm)  final (cm)")
+    for r in records:
+        hold = "-" if r.first_hold is None else r.first_hold
+        release = "-" if r.first_release is None else r.first_release
+        print(
+            f"{r.episode:7d}  {r.success!s:6}  {hold!s:>10}  {release!s:>13}  {100 * r.closest:12.1f}  "
+            f"{100 * r.final:10.1f}"
+        )
+    print(summary(records))
+
+
+if __name__ == "__main__":
+    main()
