@@ -235,10 +235,11 @@ def build_trainer(config: DDPGConfig, envs: list[gym.Env], demos: EpisodeBatch |
     demo_buffer = None
     if demos is not None:
         demo_dims = (demos.obs.shape[-1], demos.desired_goal.shape[-1], demos.action.shape[-1])
-        if demos.horizon != horizon or demo_dims != tuple(dims):
+        env_sizes = (dims.obs, dims.goal, dims.action)
+        if demos.horizon != horizon or demo_dims != env_sizes:
             raise ValueError(
                 f"demonstrations have T={demos.horizon} and (obs, goal, action) sizes {demo_dims}; "
-                f"the env has T={horizon} and {tuple(dims)}"
+                f"the env has T={horizon} and {env_sizes}"
             )
         demo_buffer = EpisodeReplayBuffer.from_episodes(demos)
     return Trainer(
