@@ -14,7 +14,6 @@ have the same test success at one epoch and very different futures; this tells t
 from __future__ import annotations
 
 import argparse
-import json
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -25,6 +24,7 @@ import dynacloth  # noqa: F401  (registers the environments)
 from dynacloth.envs.base import goal_distance
 from dynacloth.training.checkpoint import BEST_POLICY_FILE, LAST_POLICY_FILE, load_policy
 from dynacloth.training.rollout import EVAL_STREAM, env_horizon, episode_seed
+from dynacloth.training.run_info import read_params
 
 
 @dataclass(frozen=True)
@@ -51,7 +51,7 @@ def policy_path(run_dir: Path, policy: str) -> Path:
 
 
 def grasp_timeline(run_dir: Path, episodes: int, seed: int, policy: str = "best") -> list[GraspRecord]:
-    params = json.loads((run_dir / "params.json").read_text())
+    params = read_params(run_dir)
     agent, _ = load_policy(policy_path(run_dir, policy))
     env = gym.make(params["env_id"], **params["env_kwargs"])
     if not getattr(env.unwrapped, "grip_action", False):

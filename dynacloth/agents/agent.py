@@ -72,11 +72,11 @@ class DDPGAgent:
         self.actor_optimiser = torch.optim.Adam(self.actor.parameters(), lr=config.actor_lr, **fused)
         self.critic_optimiser = torch.optim.Adam(self.critic.parameters(), lr=config.critic_lr, **fused)
         self.clip_return = 1.0 / (1.0 - config.gamma) if config.clip_return else math.inf
-        penalised = torch.ones(dims.action, device=self.device)
+        self._penalised_actions: torch.Tensor | None = None
+        """None: the action penalty covers every action dimension; else a 0/1 weight per dimension."""
         if not config.penalise_grip and dims.grip_dim is not None:
-            penalised[dims.grip_dim] = 0.0
-        self._penalised_actions = penalised
-        """1 for each action dimension the action penalty covers, 0 for one it leaves out."""
+            self._penalised_actions = torch.ones(dims.action, device=self.device)
+            self._penalised_actions[dims.grip_dim] = 0.0
 
     def _tensor(self, array: np.ndarray) -> torch.Tensor:
         array = np.asarray(array, dtype=np.float32)
