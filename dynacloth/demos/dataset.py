@@ -58,7 +58,11 @@ class RecordingConfig:
 
     def __post_init__(self) -> None:
         if self.task not in TASK_NAMES:
-            raise ValueError(f"task: unknown task {self.task!r}; known tasks: {', '.join(TASK_NAMES)}")
+            task_entry(self.task)  # an unknown name raises the message every sub-command gives
+            raise ValueError(
+                f"task: recordings take a full command-line task name ({', '.join(TASK_NAMES)}), "
+                f"not an alias or a Gymnasium id; got {self.task!r}"
+            )
         if not isinstance(self.episodes, int) or self.episodes < 1:
             raise ValueError(f"episodes: must be an int >= 1, got {self.episodes!r}")
         if not isinstance(self.seed, int) or self.seed < 0:
