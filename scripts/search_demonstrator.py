@@ -85,6 +85,8 @@ class Episodes:
     world: str
     seeds: tuple[int, ...]
     noise: float
+    fixed: tuple[tuple[str, Any], ...] = ()
+    """Keyword values every candidate plays with (--fix), not searched."""
 
 
 def reference_motion(env_id: str) -> tuple[Callable[..., Any], dict[str, Any]]:
@@ -139,7 +141,7 @@ def score(episodes: Episodes, keywords: dict[str, Any]) -> tuple[float, float]:
         for noise in (0.0, episodes.noise):
             rng = np.random.default_rng(seed)
             obs, _ = env.reset(seed=seed)
-            motion = function(**{**defaults, **keywords})
+            motion = function(**{**defaults, **dict(episodes.fixed), **keywords})
             motion.reset(env)
             info: dict[str, Any] = {}
             for _ in range(env.horizon):
@@ -188,6 +190,26 @@ def search(
     return best
 
 
+def _fixed_keywords(parser: argparse.ArgumentParser, pairs: list[str], env_id: str) -> dict[str, Any]:
+    """--fix's NAME=VALUE pairs (VALUE read as JSON): keywords of the motion outside the search space."""
+    from dynacloth.envs import task_entry
+
+    _, defaults = reference_motion(env_id)
+    searched = {p.name for p in SEARCH_SPACES[task_entry(env_id).name]}
+    fixed: dict[str, Any] = {}
+    for pair in pairs:
+        name, sep, value = pair.partition("=")
+        if not sep or name not in defaults:
+            parser.error(f"--fix {pair!r}: expected NAME=VALUE with NAME one of {sorted(defaults)}")
+        if name in searched:
+            parser.error(f"--fix {pair!r}: {name} is searched; fix only keywords outside the search space")
+        try:
+            fixed[name] = json.loads(value)
+        except json.JSONDecodeError:
+            parser.error(f"--fix {pair!r}: VALUE must be a number or JSON")
+    return fixed
+
+
 def main(argv: list[str] | None = None) -> int:
     import dynacloth  # noqa: F401
     from dynacloth.demos.recording import ACTION_NOISE
@@ -204,6 +226,14 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--noise", type=float, default=ACTION_NOISE)
     parser.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1))
     parser.add_argument("--seed", type=int, default=0, help="seed of the search's own draws")
+    parser.add_argument(
+        "--fix",
+        nargs="+",
+        default=[],
+        metavar="NAME=VALUE",
+        help="keyword values every candidate plays with, not searched (e.g. track_gain=50); with "
+        "--rounds 1 --population 1 --elite 1 this scores the current defaults so changed",
+    )
     parser.add_argument("--out", type=Path, required=True)
     args = parser.parse_args(argv)
     entry = task_entry(args.task)
@@ -215,9 +245,11 @@ def main(argv: list[str] | None = None) -> int:
         parser.error("rounds, population, elite and workers must be >= 1, and elite <= population")
     if args.seeds[1] <= args.seeds[0]:
         parser.error("--seeds FIRST END needs END > FIRST")
-    episodes = Episodes(entry.env_id, world, tuple(range(*args.seeds)), args.noise)
+    fixed = _fixed_keywords(parser, args.fix, entry.env_id)
+    episodes = Episodes(entry.env_id, world, tuple(range(*args.seeds)), args.noise, tuple(fixed.items()))
     best = search(episodes, args.rounds, args.population, args.elite, args.workers, args.seed)
-    result = {**best, "env_id": entry.env_id, "world": world, "seeds": list(args.seeds), "noise": args.noise}
+    result = {**best, "fixed": fixed, "env_id": entry.env_id, "world": world}
+    result.update(seeds=list(args.seeds), noise=args.noise)
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(result, indent=2) + "\n")
     print(f"best: success {best['success']:.2f}; wrote {args.out}")

@@ -378,6 +378,7 @@ def sideways_corner_swing(
     lay_steps: int = 34,
     goal_shift_gain: float = -0.232,
     inward: float = 0.013,
+    track_gain: float = 10.0,
 ) -> ScriptedMotion:
     """Sideways, as in the paper: hold near corner (0, 0) from the first step and swing it over.
 
@@ -390,6 +391,8 @@ def sideways_corner_swing(
     (0, 0) is laid by that fraction of how far goal 1 lies from the far corner (1, 1). The defaults came
     from a cross-entropy search on the v1 cloth (seeds 100-157, half of them with the recordings' action
     noise), which settled on a small negative gain; they solve 19 of seeds 0-19 without noise.
+    ``track_gain`` (1/s) is how fast every glide and the final hold correct the gripper's lag behind
+    the reference; at most 1 / control step (50 /s), which works off one step's noise on the next.
     """
 
     def lay_point(height: float) -> Point:
@@ -403,11 +406,11 @@ def sideways_corner_swing(
 
     return ScriptedMotion(
         [
-            Glide(node_start(0.0, 0.0, (inward, -back, lift)), lift_steps, grip=True),
-            Glide(node_start(0.0, 0.0, peak), swing_steps, grip=True),
-            Glide(lay_point(lay_height), lay_steps, grip=True),
-            Glide(lay_point(0.0), 8, grip=True),
-            StayAt(lay_point(0.0), speed=0.5, grip=True, gain=10.0),
+            Glide(node_start(0.0, 0.0, (inward, -back, lift)), lift_steps, grip=True, gain=track_gain),
+            Glide(node_start(0.0, 0.0, peak), swing_steps, grip=True, gain=track_gain),
+            Glide(lay_point(lay_height), lay_steps, grip=True, gain=track_gain),
+            Glide(lay_point(0.0), 8, grip=True, gain=track_gain),
+            StayAt(lay_point(0.0), speed=0.5, grip=True, gain=track_gain),
         ]
     )
 

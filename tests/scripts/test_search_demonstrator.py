@@ -3,6 +3,7 @@
 import json
 
 import numpy as np
+import pytest
 
 from tests.script_module import load_script
 
@@ -34,3 +35,44 @@ def test_a_search_of_one_candidate_scores_the_current_demonstrator(tmp_path) -> 
     assert (best["success"], best["worst_distance"]) == script.score(episodes, best["keywords"])
     assert best["success"] == 1.0 and best["worst_distance"] < 0.05  # the carry solves both episodes
     assert best["env_id"] == "dynacloth/DiagonalFold-v1" and np.isclose(best["noise"], 0.1)
+
+
+def test_fixed_keywords_reach_every_candidate_and_the_result(tmp_path) -> None:
+    script = load_search()
+    out = tmp_path / "best.json"
+    argv = [
+        "--task",
+        "diagonal-fold",
+        "--rounds",
+        "1",
+        "--population",
+        "1",
+        "--elite",
+        "1",
+        "--seeds",
+        "3",
+        "4",
+    ]
+    assert script.main([*argv, "--workers", "1", "--fix", "grasp_at_start=false", "--out", str(out)]) == 0
+    best = json.loads(out.read_text())
+    assert best["fixed"] == {"grasp_at_start": False}
+    fixed = script.Episodes("dynacloth/DiagonalFold-v1", "v1", (3,), 0.1, (("grasp_at_start", False),))
+    plain = script.Episodes("dynacloth/DiagonalFold-v1", "v1", (3,), 0.1)
+    assert (best["success"], best["worst_distance"]) == script.score(fixed, best["keywords"])
+    assert script.score(fixed, best["keywords"]) != script.score(plain, best["keywords"])
+
+
+@pytest.mark.parametrize(
+    ("pair", "message"),
+    [
+        ("track_gain", "expected NAME=VALUE"),
+        ("grip=1", "expected NAME=VALUE"),
+        ("lift=0.1", "lift is searched"),
+        ("release=maybe", "VALUE must be a number or JSON"),
+    ],
+)
+def test_bad_fixed_keywords_are_refused(tmp_path, capsys, pair, message) -> None:
+    script = load_search()
+    with pytest.raises(SystemExit):
+        script.main(["--task", "diagonal-fold", "--fix", pair, "--out", str(tmp_path / "x.json")])
+    assert message in capsys.readouterr().err
