@@ -7,6 +7,11 @@ import pytest
 
 from tests.script_module import load_script
 
+ONE_CANDIDATE_ON_SEED_3 = (
+    "--task diagonal-fold --rounds 1 --population 1 --elite 1 --seeds 3 4 --workers 1".split()
+)
+"""A search that scores the current Diagonal demonstrator alone, on seed 3 (without and with noise)."""
+
 
 def load_search():
     return load_script("scripts/search_demonstrator.py")
@@ -26,8 +31,7 @@ def test_keywords_round_trip_through_vectors_within_bounds() -> None:
 def test_a_search_of_one_candidate_scores_the_current_demonstrator(tmp_path) -> None:
     script = load_search()
     out = tmp_path / "best.json"
-    argv = ["--task", "diagonal-fold", "--rounds", "1", "--population", "1", "--elite", "1"]
-    assert script.main([*argv, "--seeds", "3", "4", "--workers", "1", "--out", str(out)]) == 0
+    assert script.main([*ONE_CANDIDATE_ON_SEED_3, "--out", str(out)]) == 0
     best = json.loads(out.read_text())
     _, defaults = script.reference_motion("dynacloth/DiagonalFold-v1")
     assert best["keywords"] == {name: defaults[name] for name in ("lift", "speed", "lower_speed")}
@@ -40,20 +44,7 @@ def test_a_search_of_one_candidate_scores_the_current_demonstrator(tmp_path) -> 
 def test_fixed_keywords_reach_every_candidate_and_the_result(tmp_path) -> None:
     script = load_search()
     out = tmp_path / "best.json"
-    argv = [
-        "--task",
-        "diagonal-fold",
-        "--rounds",
-        "1",
-        "--population",
-        "1",
-        "--elite",
-        "1",
-        "--seeds",
-        "3",
-        "4",
-    ]
-    assert script.main([*argv, "--workers", "1", "--fix", "grasp_at_start=false", "--out", str(out)]) == 0
+    assert script.main([*ONE_CANDIDATE_ON_SEED_3, "--fix", "grasp_at_start=false", "--out", str(out)]) == 0
     best = json.loads(out.read_text())
     assert best["fixed"] == {"grasp_at_start": False}
     fixed = script.Episodes("dynacloth/DiagonalFold-v1", "v1", (3,), 0.1, (("grasp_at_start", False),))
