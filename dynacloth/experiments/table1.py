@@ -152,9 +152,11 @@ def markdown_table(cells: list[Cell]) -> str:
     for mode, row in summary.items():
         entries = []
         for task in tasks:
-            ours = row[task]
             paper_mean, paper_std = PAPER_TABLE1[mode][task]
-            entries.append(f"{ours['mean']:.2f} ± {ours['std']:.2f} / {paper_mean:.2f} ± {paper_std:.2f}")
+            paper = f"{paper_mean:.2f} ± {paper_std:.2f}"
+            # A table built a few modes at a time (--update) may lack a task's cell in some modes.
+            ours = f"{row[task]['mean']:.2f} ± {row[task]['std']:.2f}" if task in row else "not played"
+            entries.append(f"{ours} / {paper}")
         lines.append(f"| {mode} | " + " | ".join(entries) + " |")
     return "\n".join(lines) + "\n"
 

@@ -44,6 +44,14 @@ def test_summary_is_mean_and_std_over_repeats() -> None:
     assert "0.40 ± 0.16 / 0.41 ± 0.07" in markdown_table(cells)
 
 
+def test_a_task_played_in_some_modes_only_is_marked_in_the_others() -> None:
+    cells = [Cell("diagonal-fold", mode, 0, 5, 10, 1.0) for mode in ("none", "speed")]
+    cells.append(Cell("place-on-table", "none", 0, 4, 10, 1.0))
+    table = markdown_table(cells)
+    assert "| none | 0.50 ± 0.00 / 1.00 ± 0.00 | 0.40 ± 0.00 / 0.52 ± 0.04 |" in table
+    assert "| speed | 0.50 ± 0.00 / 0.99 ± 0.01 | not played / 0.41 ± 0.06 |" in table
+
+
 @pytest.mark.parametrize(
     ("kwargs", "message"),
     [({"episodes": 0}, "episodes"), ({"modes": ("fast",)}, "modes"), ({"tasks": ("x",)}, "tasks")],
