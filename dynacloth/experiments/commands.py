@@ -9,6 +9,7 @@ from pathlib import Path
 from typing import Any
 
 from dynacloth.demos.randomisation import MODES
+from dynacloth.envs.registration import task_entry
 from dynacloth.experiments.curves import GROUP_FIELDS, group_curves, read_runs
 from dynacloth.experiments.table1 import (
     TASKS,
@@ -32,7 +33,14 @@ def add_table1_parser(subparsers: Any) -> argparse.ArgumentParser:
     )
     parser.add_argument("--episodes", type=int, default=Table1Config.episodes, help="episodes per cell")
     parser.add_argument("--repeats", type=int, default=Table1Config.repeats)
-    parser.add_argument("--tasks", nargs="+", default=list(TASKS), choices=TASKS)
+    parser.add_argument(
+        "--tasks",
+        nargs="+",
+        default=list(TASKS),
+        type=_task_name,
+        metavar="TASK",
+        help="task names (default: all three)",
+    )
     parser.add_argument("--modes", nargs="+", default=list(MODES), choices=MODES)
     parser.add_argument("--noise", type=float, default=Table1Config.action_noise, help="action noise std")
     parser.add_argument("--seed", type=int, default=Table1Config.seed)
@@ -49,6 +57,17 @@ def add_table1_parser(subparsers: Any) -> argparse.ArgumentParser:
     parser.add_argument("--no-progress", action="store_true")
     parser.set_defaults(func=run_table1_command)
     return parser
+
+
+def _task_name(value: str) -> str:
+    """A task's command-line name (aliases accepted); the version is --version's."""
+    try:
+        name = task_entry(value).name
+    except ValueError as error:
+        raise argparse.ArgumentTypeError(str(error)) from None
+    if "/" in value:
+        raise argparse.ArgumentTypeError(f"give a task name such as {name!r}, and its version with --version")
+    return name
 
 
 def run_table1_command(args: argparse.Namespace) -> int:

@@ -36,6 +36,20 @@ def test_table1_command_writes_json_and_markdown(tmp_path, capsys) -> None:
     assert "| trajectory |" in capsys.readouterr().out
 
 
+@pytest.mark.parametrize(
+    ("task", "message"),
+    [
+        ("folding", "unknown task 'folding'; known tasks: diagonal-fold"),
+        ("dynacloth/SidewaysFold-v0", "--version"),
+    ],
+)
+def test_table1_refuses_unknown_tasks_as_the_other_commands_do(task, message, tmp_path, capsys) -> None:
+    with pytest.raises(SystemExit):
+        main(["table1", "--tasks", task, "--out", str(tmp_path / "t")])
+    assert message in capsys.readouterr().err
+    assert not (tmp_path / "t").exists()
+
+
 def test_summary_is_mean_and_std_over_repeats() -> None:
     cells = [Cell("sideways-fold", "speed", r, s, 10, 1.0) for r, s in enumerate((2, 4, 6))]
     summary = summarise(cells)["speed"]["sideways-fold"]
