@@ -28,6 +28,8 @@ SOLVED = 0.8
 """A task counts as solved by a method when its median final success is at least this."""
 UNSOLVED = 0.1
 """... and as not solved when at most this."""
+SIGNIFICANCE = 0.05
+"""Level of the test behind "randomisation hurts a dynamic task significantly" (the paper's word)."""
 TASK_NAMES = {
     "dynacloth/DiagonalFold": "DiagonalFold",
     "dynacloth/SidewaysFold": "SidewaysFold",
@@ -177,20 +179,39 @@ def table1_claims(summary: dict[str, dict[str, dict[str, float]]]) -> list[Verdi
             )
         )
     for task in ("sideways-fold", "place-on-table"):
-        base = rate("none", task)
-        others = [rate(m, task) for m in modes]
-        if base is None or any(o is None for o in others):
-            verdicts.append(Verdict(f"Randomisation hurts {task} sharply", "not tested", "cells missing"))
+        cells = [summary.get(m, {}).get(task) for m in ("none", *modes)]
+        if any(c is None or "episodes" not in c for c in cells):
+            verdicts.append(
+                Verdict(f"Randomisation hurts {task} significantly", "not tested", "cells missing")
+            )
             continue
-        drops = [base - o for o in others]
+        base, *others = cells
+        tests = [drop_p_value(base, other) for other in others]
         verdicts.append(
             Verdict(
-                f"Speed and trajectory randomisation hurt {task} sharply (drop >= 20 points each)",
-                "supported" if min(drops) >= 0.2 else "not supported",
-                "drops: " + ", ".join(f"{m} {d:+.2f}" for m, d in zip(modes, drops, strict=True)),
+                f"Speed and trajectory randomisation hurt {task} significantly (each mode: one-sided "
+                f"two-proportion z-test, p < {SIGNIFICANCE})",
+                "supported" if max(tests) < SIGNIFICANCE else "not supported",
+                "drops: "
+                + ", ".join(
+                    f"{m} {base['mean'] - o['mean']:+.2f} (p {p:.2g})"
+                    for m, o, p in zip(modes, others, tests, strict=True)
+                ),
             )
         )
     return verdicts
+
+
+def drop_p_value(base: dict[str, float], other: dict[str, float]) -> float:
+    """One-sided p-value of "other's success rate is lower than base's", from the pooled episodes of each
+    cell (a two-proportion z-test; its normal approximation holds for Table 1's 150-300 episodes a cell)."""
+    n0, n1 = base["episodes"], other["episodes"]
+    pooled = (base["mean"] * n0 + other["mean"] * n1) / (n0 + n1)
+    se = math.sqrt(pooled * (1.0 - pooled) * (1.0 / n0 + 1.0 / n1))
+    drop = base["mean"] - other["mean"]
+    if se == 0.0:  # both cells all successes or all failures: no drop at all
+        return 1.0
+    return 0.5 * math.erfc(drop / se / math.sqrt(2.0))
 
 
 def _verdict_table(verdicts: list[Verdict]) -> str:

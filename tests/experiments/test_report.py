@@ -8,6 +8,7 @@ import pytest
 
 from dynacloth.cli import main
 from dynacloth.experiments.report import table1_claims
+from dynacloth.experiments.table1 import PAPER_TABLE1
 from tests.experiments.test_plot import fake_run
 
 DIAG, SIDE, PLACE = "dynacloth/DiagonalFold-v0", "dynacloth/SidewaysFold-v0", "dynacloth/PlaceOnTable-v0"
@@ -23,9 +24,9 @@ def test_report_marks_claims_supported_refuted_or_untested(tmp_path, capsys) -> 
     table1.mkdir()
     summary = {
         mode: {
-            "diagonal-fold": {"mean": 1.0},
-            "sideways-fold": {"mean": 0.98 if mode == "none" else 0.3},
-            "place-on-table": {"mean": 0.6 if mode == "none" else 0.5},
+            "diagonal-fold": {"mean": 1.0, "episodes": 150},
+            "sideways-fold": {"mean": 0.98 if mode == "none" else 0.3, "episodes": 150},
+            "place-on-table": {"mean": 0.6 if mode == "none" else 0.55, "episodes": 150},  # p 0.19
         }
         for mode in ("none", "speed", "trajectory", "speed+trajectory")
     }
@@ -45,13 +46,36 @@ def test_report_marks_claims_supported_refuted_or_untested(tmp_path, capsys) -> 
     assert status("DDPG + HER + demonstrations solves all three tasks") == "**not supported**"  # placing 0.3
     assert status("DDPG alone solves no task") == "**not tested**"  # no ddpg runs were given
     assert status("Speed and trajectory randomisation hurt sideways-fold") == "**supported**"
-    assert status("Speed and trajectory randomisation hurt place-on-table") == "**not supported**"
+    assert status("Speed and trajectory randomisation hurt place-on-table") == "**not supported**"  # p 0.19
     assert status("8 observed points do at least as well as 4") == "**not tested**"
     assert "Total:" in report and "18 runs" in report
 
 
 def test_table1_claims_without_results_are_untested() -> None:
     assert {v.status for v in table1_claims({})} == {"not tested"}
+
+
+def test_the_papers_own_table1_supports_its_claims_about_randomisation() -> None:
+    paper = {
+        mode: {task: {"mean": mean, "episodes": 300} for task, (mean, _) in row.items()}
+        for mode, row in PAPER_TABLE1.items()
+    }  # 3 repeats of 100 episodes a cell
+    verdicts = {v.claim.split(" (")[0]: v for v in table1_claims(paper)}
+    assert verdicts["Randomisation leaves the static task nearly untouched"].status == "supported"
+    for task in ("sideways-fold", "place-on-table"):
+        verdict = verdicts[f"Speed and trajectory randomisation hurt {task} significantly"]
+        assert verdict.status == "supported", verdict.evidence
+    placing = verdicts["Speed and trajectory randomisation hurt place-on-table significantly"]
+    assert "speed +0.11 (p 0.0035)" in placing.evidence  # z = 0.11 / 0.0407 = 2.70
+
+
+def test_a_drop_within_chance_is_not_significant() -> None:
+    from dynacloth.experiments.report import drop_p_value
+
+    assert drop_p_value({"mean": 0.5, "episodes": 20}, {"mean": 0.4, "episodes": 20}) > 0.2
+    assert drop_p_value({"mean": 0.5, "episodes": 2000}, {"mean": 0.4, "episodes": 2000}) < 1e-9
+    assert drop_p_value({"mean": 0.4, "episodes": 150}, {"mean": 0.5, "episodes": 150}) > 0.9  # a rise
+    assert drop_p_value({"mean": 1.0, "episodes": 150}, {"mean": 1.0, "episodes": 150}) == 1.0
 
 
 def test_an_untested_claim_names_the_missing_runs_and_shows_the_others() -> None:
