@@ -211,6 +211,47 @@ def test_dry_run_lists_the_runs_and_trains_nothing(tmp_path, capsys):
     assert not (tmp_path / "toy").exists()
 
 
+def test_runs_finished_in_the_kept_folder_are_read_back_not_trained_again(tmp_path, monkeypatch, capsys):
+    path = write_sweep(tmp_path, seeds=[0, 1])
+    assert sweep_cli(path, tmp_path / "lost") == 0
+    lost = tmp_path / "lost" / "toy" / "dynacloth-test-PointReach-v0" / "ddpg-her"
+    kept = tmp_path / "results" / "toy" / "dynacloth-test-PointReach-v0" / "ddpg-her"
+    (kept / "s0").mkdir(parents=True)
+    for name in ("params.json", "progress.csv", "best_policy.pt"):  # what scripts/keep_runs.py copies
+        (kept / "s0" / name).write_bytes((lost / "s0" / name).read_bytes())
+
+    out = tmp_path / "out"
+    assert sweep_cli(path, out, "--kept", str(tmp_path / "results"), "--dry-run") == 0
+    printed = capsys.readouterr().out
+    assert "/ddpg-her/s0 | dynacloth-test/PointReach-v0 | {} | 1 | 0 | finished, kept |" in printed
+    assert "/ddpg-her/s1 | dynacloth-test/PointReach-v0 | {} | 1 | 0 | new |" in printed
+
+    spy = TrainSpy()
+    monkeypatch.setattr(train_module, "train", spy)
+    assert sweep_cli(path, out, "--kept", str(tmp_path / "results")) == 0
+    assert spy.calls == [("s1", 2)]  # s0's kept copy has all its epochs
+    summary = json.loads((out / "toy" / "sweep_summary.json").read_text())
+    assert [
+        (run["skipped"], Path(run["run_dir"]).parent.parent.parent.parent.name) for run in summary["runs"]
+    ] == [
+        (True, "results"),
+        (False, "out"),
+    ]
+    assert not (out / "toy" / "dynacloth-test-PointReach-v0" / "ddpg-her" / "s0").exists()
+
+    # Asked for more epochs than the kept copy holds, the run is trained in --out (a copy cannot resume).
+    more = TrainSpy()
+    monkeypatch.setattr(train_module, "train", more)
+    assert sweep_cli(path, out, "--kept", str(tmp_path / "results"), "--epochs", "3") == 0
+    assert more.calls == [("s0", 3), ("s1", 3)]
+
+
+def test_kept_must_be_another_folder_than_out(tmp_path, capsys):
+    path = write_sweep(tmp_path)
+    assert sweep_cli(path, tmp_path, "--kept", str(tmp_path)) == 2
+    assert "--kept: must be another folder than --out" in capsys.readouterr().err
+
+
 def test_a_bad_register_entry_fails_the_run_with_a_clear_error(tmp_path):
     path = write_sweep(tmp_path, epochs=1, register=["tests.no_such_module"])
     [status] = run_sweep(expand_sweep(load_sweep(path), tmp_path), "local", progress_bar=False)

@@ -52,6 +52,14 @@ def add_sweep_parser(subparsers: Any) -> argparse.ArgumentParser:
         help="train only the runs whose task, method, observed_points, seed or grid field has one of these "
         "values (repeatable; every filter must match), e.g. --only method=ddpg-demo-her --only seed=0,1",
     )
+    parser.add_argument(
+        "--kept",
+        type=Path,
+        default=None,
+        metavar="DIR",
+        help="a folder of kept runs in the same layout as --out (scripts/keep_runs.py's copies, e.g. "
+        "results/sweeps): a run finished there but not under --out is read back, not trained again",
+    )
     parser.add_argument("--dry-run", action="store_true", help="list the runs and their state; train nothing")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     parser.set_defaults(func=run_sweep_command)
@@ -61,7 +69,7 @@ def add_sweep_parser(subparsers: Any) -> argparse.ArgumentParser:
 def run_sweep_command(args: argparse.Namespace) -> int:
     from dynacloth.experiments.sweep.config import load_sweep
     from dynacloth.experiments.sweep.engine import choose_engine, run_sweep
-    from dynacloth.experiments.sweep.plan import expand_sweep, select_runs
+    from dynacloth.experiments.sweep.plan import expand_sweep, select_runs, use_kept_runs
     from dynacloth.experiments.sweep.summary import summary_table, write_summary
 
     sweep = load_sweep(args.sweep_file)
@@ -74,8 +82,13 @@ def run_sweep_command(args: argparse.Namespace) -> int:
     specs = expand_sweep(sweep, args.out, epochs=args.epochs, max_hours_per_run=args.max_hours_per_run)
     specs = select_runs(specs, args.only)
     sweep_dir = args.out.resolve() / sweep.name
+    kept_dir = None if args.kept is None else args.kept.resolve() / sweep.name
+    if kept_dir is not None:
+        if kept_dir == sweep_dir:
+            raise ValueError("--kept: must be another folder than --out")
+        specs = use_kept_runs(specs, kept_dir)
     if args.dry_run:
-        print(plan_table(specs), end="")
+        print(plan_table(specs, kept_dir), end="")
         print(f"{len(specs)} runs under {sweep_dir}")
         return 0
     engine, note = choose_engine(args.engine)
@@ -100,6 +113,7 @@ def run_sweep_command(args: argparse.Namespace) -> int:
         "engine": engine,
         "address": args.address,
         "only": args.only,
+        "kept": None if kept_dir is None else str(kept_dir),
         "epochs": specs[0].config.n_epochs if specs else sweep.epochs,
         "max_seconds_per_run": specs[0].max_seconds if specs else None,
         "wall_seconds": time.perf_counter() - start,
@@ -110,18 +124,26 @@ def run_sweep_command(args: argparse.Namespace) -> int:
     return 1 if any(status.status == "failed" for status in statuses) else 0
 
 
-def plan_table(specs: list) -> str:
-    """Markdown: every run with its env, what it asks a scheduler for, and how far it already is."""
+def plan_table(specs: list, kept_dir: Path | None = None) -> str:
+    """Markdown: every run with its env, what it asks a scheduler for, and how far it already is (a run
+    read back from ``kept_dir`` is "finished, kept")."""
     from dynacloth.experiments.sweep.run import is_finished
     from dynacloth.experiments.sweep.status import read_status
+    from dynacloth.training.logger import PROGRESS_FILE, read_progress
 
     lines = ["| run | env | env kwargs | cpus | gpus | state |", "|---|---|---|---|---|---|"]
     for spec in specs:
         status = read_status(spec.run_dir)
         if is_finished(spec, status):
-            state = "finished"
+            state = (
+                "finished, kept"
+                if kept_dir is not None and spec.run_dir.is_relative_to(kept_dir)
+                else "finished"
+            )
         elif status is not None:
-            state = f"{status.status}, {status.epochs}/{spec.config.n_epochs} epochs"
+            progress = spec.run_dir / PROGRESS_FILE  # a live run is further on than its status says
+            epochs = max(status.epochs, len(read_progress(progress)) if progress.is_file() else 0)
+            state = f"{status.status}, {epochs}/{spec.config.n_epochs} epochs"
         else:
             state = "new"
         lines.append(

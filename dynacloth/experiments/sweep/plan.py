@@ -6,6 +6,7 @@ finds the same folders: ``<out>/<sweep>/<task>/<method>[/p<k>][/<field>-<value>.
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -159,3 +160,23 @@ def _format_value(value: Any) -> str:
 def _slug(text: str) -> str:
     """One safe path segment: '/' (as in a Gymnasium id) and spaces become '-'."""
     return text.replace("/", "-").replace(" ", "-")
+
+
+def use_kept_runs(specs: list[RunSpec], kept_sweep_dir: str | Path) -> list[RunSpec]:
+    """Each spec, pointed at its copy under ``kept_sweep_dir`` (the same sweep's folder in the committed
+    ``results/`` tree, same layout) where that copy holds all its epochs and its own run folder does not.
+
+    A finished run whose run folder was lost with a machine is then read back from its kept files instead
+    of trained again; a run still unfinished in both places trains (or resumes) in its own folder. A kept
+    copy holds no checkpoint, so only finished runs can be taken from it.
+    """
+    from dynacloth.experiments.sweep.run import is_finished
+    from dynacloth.experiments.sweep.status import read_status
+
+    kept_root = Path(kept_sweep_dir).resolve()
+    chosen = []
+    for spec in specs:
+        kept = dataclasses.replace(spec, run_dir=kept_root / spec.name)
+        here_finished = is_finished(spec, read_status(spec.run_dir))
+        chosen.append(kept if not here_finished and is_finished(kept, read_status(kept.run_dir)) else spec)
+    return chosen
