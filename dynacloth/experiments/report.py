@@ -146,8 +146,11 @@ def observation_claims(scores: Scores) -> list[Verdict]:
 
 
 def table1_claims(summary: dict[str, dict[str, dict[str, float]]]) -> list[Verdict]:
+    def cell(mode: str, task: str) -> dict[str, float] | None:
+        return summary.get(mode, {}).get(task)
+
     def rate(mode: str, task: str) -> float | None:
-        return summary.get(mode, {}).get(task, {}).get("mean")
+        return (cell(mode, task) or {}).get("mean")
 
     verdicts = []
     for task, floor in (("diagonal-fold", 0.95), ("sideways-fold", 0.95), ("place-on-table", 0.5)):
@@ -179,7 +182,7 @@ def table1_claims(summary: dict[str, dict[str, dict[str, float]]]) -> list[Verdi
             )
         )
     for task in ("sideways-fold", "place-on-table"):
-        cells = [summary.get(m, {}).get(task) for m in ("none", *modes)]
+        cells = [cell(m, task) for m in ("none", *modes)]
         if any(c is None or "episodes" not in c for c in cells):
             verdicts.append(
                 Verdict(f"Randomisation hurts {task} significantly", "not tested", "cells missing")

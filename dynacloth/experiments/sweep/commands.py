@@ -127,9 +127,8 @@ def run_sweep_command(args: argparse.Namespace) -> int:
 def plan_table(specs: list, kept_dir: Path | None = None) -> str:
     """Markdown: every run with its env, what it asks a scheduler for, and how far it already is (a run
     read back from ``kept_dir`` is "finished, kept")."""
-    from dynacloth.experiments.sweep.run import is_finished
+    from dynacloth.experiments.sweep.run import is_finished, progress_rows
     from dynacloth.experiments.sweep.status import read_status
-    from dynacloth.training.logger import PROGRESS_FILE, read_progress
 
     lines = ["| run | env | env kwargs | cpus | gpus | state |", "|---|---|---|---|---|---|"]
     for spec in specs:
@@ -141,8 +140,7 @@ def plan_table(specs: list, kept_dir: Path | None = None) -> str:
                 else "finished"
             )
         elif status is not None:
-            progress = spec.run_dir / PROGRESS_FILE  # a live run is further on than its status says
-            epochs = max(status.epochs, len(read_progress(progress)) if progress.is_file() else 0)
+            epochs = max(status.epochs, len(progress_rows(spec.run_dir)))  # a live run is further on
             state = f"{status.status}, {epochs}/{spec.config.n_epochs} epochs"
         else:
             state = "new"

@@ -69,7 +69,7 @@ def is_finished(spec: RunSpec, status: RunStatus | None) -> bool:
     n_epochs = spec.config.n_epochs
     if status is not None:
         return status.status == FINISHED and status.epochs >= n_epochs
-    return len(_progress(spec.run_dir)) >= n_epochs and (spec.run_dir / PROGRESS_FILE).is_file()
+    return len(progress_rows(spec.run_dir)) >= n_epochs and (spec.run_dir / PROGRESS_FILE).is_file()
 
 
 def register_modules(entries: tuple[str, ...]) -> None:
@@ -98,7 +98,7 @@ def _train_within_budget(spec: RunSpec, elapsed: Callable[[], float], spent_befo
     from dynacloth.training.train import train
 
     n_epochs = spec.config.n_epochs
-    done = len(_progress(spec.run_dir))
+    done = len(progress_rows(spec.run_dir))
     write_status(spec.run_dir, _status(spec, RUNNING, elapsed(), spent_before + elapsed(), epochs=done))
     demos = None
     if spec.config.use_demos and not (spec.run_dir / CHECKPOINT_FILE).exists():
@@ -141,7 +141,7 @@ def _status(
     traceback: str | None = None,
 ) -> RunStatus:
     """A RunStatus with epochs and success figures read from the run's progress.csv."""
-    rows = _progress(spec.run_dir)
+    rows = progress_rows(spec.run_dir)
     success = [row[SUCCESS_COLUMN] for row in rows if not math.isnan(row.get(SUCCESS_COLUMN, math.nan))]
     return RunStatus(
         name=spec.name,
@@ -159,6 +159,7 @@ def _status(
     )
 
 
-def _progress(run_dir: Path) -> list[dict[str, float]]:
+def progress_rows(run_dir: Path) -> list[dict[str, float]]:
+    """The run's progress.csv rows, none when it has no progress.csv yet."""
     path = run_dir / PROGRESS_FILE
     return read_progress(path) if path.is_file() else []
