@@ -66,7 +66,8 @@ def add_evaluate_parser(subparsers: Any) -> argparse.ArgumentParser:
     parser = subparsers.add_parser(
         "evaluate",
         help="measure a trained policy's success rate",
-        description="Run a trained run's policy without noise; print its success rate with a 95% interval.",
+        description="Run a trained run's policy (without noise unless --action-noise); print its success "
+        "rate with a 95% interval.",
     )
     parser.add_argument("run_dir", type=Path)
     parser.add_argument("--episodes", type=int, default=100)
@@ -91,6 +92,14 @@ def add_evaluate_parser(subparsers: Any) -> argparse.ArgumentParser:
     parser.add_argument("--seed", type=int, default=None, help="evaluation seed (default: the run's)")
     parser.add_argument(
         "--envs", type=int, default=2, help="episodes played side by side, one thread each (default 2)"
+    )
+    parser.add_argument(
+        "--action-noise",
+        type=float,
+        default=0.0,
+        metavar="STD",
+        help="add Gaussian noise of this std to the policy's velocity actions, as the recorded "
+        "demonstrations have (0.1; default 0: none)",
     )
     parser.add_argument(
         "--save",
@@ -218,14 +227,16 @@ def run_evaluate(args: argparse.Namespace) -> int:
             n_envs=args.envs,
             video_size=args.video_size,
             progress=not args.no_progress,
+            action_noise=args.action_noise,
         )
     except (ValueError, FileNotFoundError) as error:
         print(f"dynacloth evaluate: error: {error}", file=sys.stderr)
         return 2
+    noise = f", action noise {result.action_noise:g}" if result.action_noise else ""
     print(
         f"success {result.success_rate:.3f} (95% CI {result.ci_low:.3f}-{result.ci_high:.3f}) "
         f"over {result.episodes} episodes with {result.policy_file.name} (epoch {result.policy_epoch}, "
-        f"seed {result.seed})"
+        f"seed {result.seed}{noise})"
     )
     if args.save:
         from dynacloth.training.evaluation_log import record_evaluation

@@ -1,4 +1,5 @@
-"""evaluate(): a trained run's policy, noise-free, over fresh episodes; success with a Wilson interval."""
+"""evaluate(): a trained run's policy over fresh episodes, noise-free or under action noise; success with
+a Wilson interval."""
 
 from __future__ import annotations
 
@@ -12,6 +13,7 @@ import gymnasium as gym
 import numpy as np
 from tqdm import tqdm
 
+from dynacloth.envs.action_noise import ActionNoise
 from dynacloth.training.checkpoint import BEST_POLICY_FILE, LAST_POLICY_FILE, load_policy
 from dynacloth.training.rollout import EVAL_STREAM, env_horizon, episode_seed, run_episodes
 from dynacloth.training.run_info import read_params
@@ -36,6 +38,8 @@ class EvalResult(NamedTuple):
     """The evaluation seed the episodes' reset seeds were derived from."""
     policy_epoch: int
     """The epoch whose policy was played."""
+    action_noise: float = 0.0
+    """Std of the Gaussian noise added to the policy's velocity actions (0: none)."""
 
 
 def wilson_interval(successes: int, trials: int, z: float = Z_95) -> tuple[float, float]:
@@ -60,8 +64,11 @@ def evaluate(
     n_envs: int = 2,
     video_size: tuple[int, int] | None = None,
     progress: bool = False,
+    action_noise: float = 0.0,
 ) -> EvalResult:
-    """Run `episodes` noise-free episodes of run_dir's best (falling back to last) or last policy.
+    """Run `episodes` episodes of run_dir's best (falling back to last) or last policy, noise-free or,
+    with action_noise > 0, with that std of Gaussian noise on its velocity actions (ActionNoise: as the
+    recorded demonstrations have it, drawn from each episode's reset seed).
 
     Reset seeds come from a stream of their own, so these episodes differ from training and test ones;
     seed defaults to the run's seed. With video_path, the first video_episodes episodes are recorded,
@@ -81,6 +88,8 @@ def evaluate(
         raise ValueError(f"frame_every: must be >= 1 step, got {frame_every}")
     if n_envs < 1:
         raise ValueError(f"n_envs must be at least 1, got {n_envs}")
+    if not (math.isfinite(action_noise) and action_noise >= 0.0):
+        raise ValueError(f"action_noise: must be a finite std >= 0, got {action_noise}")
     policy_file = _policy_file(run_dir, policy)
     params = read_params(run_dir)
     agent, policy_info = load_policy(policy_file)
@@ -89,6 +98,9 @@ def evaluate(
     recorded = min(video_episodes, episodes) if frames is not None else 0
     extra = min(n_envs, episodes) - 1
     envs = [env] + [gym.make(params["env_id"], **params["env_kwargs"]) for _ in range(extra)]
+    if action_noise > 0.0:
+        envs = [ActionNoise(each, action_noise) for each in envs]
+        env = envs[0]
     bar = tqdm(total=episodes, desc="evaluating", unit="episode", disable=not progress)
     try:
         horizon = env_horizon(env)
@@ -113,7 +125,15 @@ def evaluate(
     written = _write_video(Path(video_path), frames, fps) if video_path is not None and frames else None
     low, high = wilson_interval(successes, episodes)
     return EvalResult(
-        successes / episodes, low, high, episodes, policy_file, written, seed, int(policy_info["epoch"])
+        successes / episodes,
+        low,
+        high,
+        episodes,
+        policy_file,
+        written,
+        seed,
+        int(policy_info["epoch"]),
+        float(action_noise),
     )
 
 

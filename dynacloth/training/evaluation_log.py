@@ -2,8 +2,9 @@
 measured, so a figure quoted from fresh episodes travels with the run's small files
 (``scripts/keep_runs.py`` copies it) and can be re-measured from the same policy, episodes and seed.
 
-The file holds a list with one entry per (policy file, policy epoch, episodes, seed); measuring the same
-again replaces that entry. Evaluations are independent of ``--envs`` (evaluate() acts row by row), so
+The file holds a list with one entry per (policy file, policy epoch, episodes, seed, action noise);
+measuring the same again replaces that entry. Entries written before the action noise was recorded
+were all noise-free. Evaluations are independent of ``--envs`` (evaluate() acts row by row), so
 it is not part of the key.
 """
 
@@ -23,7 +24,7 @@ if TYPE_CHECKING:  # evaluate imports torch; this module is read by the report, 
 
 EVALUATIONS_FILE = "evaluations.json"
 KEY = ("policy", "policy_epoch", "episodes", "seed")
-"""The fields that say which measurement an entry is."""
+"""The fields every entry has; with its action noise (0 when absent) they say which measurement it is."""
 
 
 def read_evaluations(run_dir: str | os.PathLike[str]) -> list[dict[str, Any]]:
@@ -46,17 +47,34 @@ def record_evaluation(run_dir: str | os.PathLike[str], result: EvalResult) -> Pa
         "policy_epoch": int(result.policy_epoch),
         "episodes": int(result.episodes),
         "seed": int(result.seed),
+        "action_noise": float(result.action_noise),
         "success_rate": float(result.success_rate),
         "ci_low": float(result.ci_low),
         "ci_high": float(result.ci_high),
         "time": datetime.now(timezone.utc).isoformat(timespec="seconds"),
         "dynacloth": package_version("dynacloth"),
     }
-    kept = [e for e in read_evaluations(run_dir) if tuple(e[k] for k in KEY) != tuple(entry[k] for k in KEY)]
+    kept = [e for e in read_evaluations(run_dir) if _measurement(e) != _measurement(entry)]
     return write_text_atomically(path, json.dumps([*kept, entry], indent=2) + "\n")
 
 
-def best_policy_evaluation(run_dir: str | os.PathLike[str]) -> dict[str, Any] | None:
-    """The run's evaluation of its best policy on the most episodes (the latest such), or None."""
-    best = [e for e in read_evaluations(run_dir) if e["policy"] == "best_policy.pt"]
+def action_noise_of(entry: dict[str, Any]) -> float:
+    """The action noise an entry was measured under (0 for entries that predate the field)."""
+    return float(entry.get("action_noise", 0.0))
+
+
+def _measurement(entry: dict[str, Any]) -> tuple[Any, ...]:
+    return (*(entry[k] for k in KEY), action_noise_of(entry))
+
+
+def best_policy_evaluation(
+    run_dir: str | os.PathLike[str], action_noise: float = 0.0
+) -> dict[str, Any] | None:
+    """The run's evaluation of its best policy under `action_noise` (default: noise-free) on the most
+    episodes (the latest such), or None."""
+    best = [
+        e
+        for e in read_evaluations(run_dir)
+        if e["policy"] == "best_policy.pt" and action_noise_of(e) == action_noise
+    ]
     return max(reversed(best), key=lambda e: e["episodes"]) if best else None

@@ -127,3 +127,14 @@ def test_a_cloth_video_can_be_rendered_smaller() -> None:
     assert _video_size("320x240") == (320, 240)
     with pytest.raises(argparse.ArgumentTypeError, match="WIDTHxHEIGHT"):
         _video_size("320")
+
+
+def test_action_noise_is_reproducible_and_independent_of_envs(run_dir):
+    clean = evaluate(run_dir, episodes=30)
+    noisy = evaluate(run_dir, episodes=30, n_envs=1, action_noise=0.5)
+    assert (clean.action_noise, noisy.action_noise) == (0.0, 0.5)
+    assert evaluate(run_dir, episodes=30, n_envs=3, action_noise=0.5) == noisy
+    # Noise this large turns most actions into the bounds' +-1: the policy barely steers.
+    assert evaluate(run_dir, episodes=30, action_noise=5.0).success_rate < clean.success_rate
+    with pytest.raises(ValueError, match="action_noise"):
+        evaluate(run_dir, episodes=2, action_noise=-1.0)

@@ -55,3 +55,30 @@ def test_evaluate_save_records_the_result(tmp_path, capsys):
         3,
     )
     assert f"success {entry['success_rate']:.3f}" in out and "evaluations.json" in out
+
+
+def test_a_noisy_measurement_is_kept_beside_the_noise_free_one(tmp_path):
+    record_evaluation(tmp_path, measured("best_policy.pt", 7, 100, 500, rate=0.9))
+    record_evaluation(tmp_path, measured("best_policy.pt", 7, 100, 500, rate=0.4)._replace(action_noise=0.1))
+    # An entry written before action noise was recorded counts as noise-free.
+    entries = read_evaluations(tmp_path)
+    assert [e["action_noise"] for e in entries] == [0.0, 0.1]
+    assert best_policy_evaluation(tmp_path)["success_rate"] == 0.9
+    assert best_policy_evaluation(tmp_path, action_noise=0.1)["success_rate"] == 0.4
+    legacy = [{k: v for k, v in entries[0].items() if k != "action_noise"}]
+    (tmp_path / "evaluations.json").write_text(json.dumps(legacy))
+    record_evaluation(tmp_path, measured("best_policy.pt", 7, 100, 500, rate=0.95))
+    assert [e["success_rate"] for e in read_evaluations(tmp_path)] == [0.95]
+
+
+def test_evaluate_action_noise_from_the_command_line(tmp_path, capsys):
+    from dynacloth.training.train import train
+    from tests.toy_goal_env import register_toy_env, tiny_config
+
+    train(register_toy_env(), tiny_config(n_epochs=1), tmp_path, progress_bar=False)
+    assert main(["evaluate", str(tmp_path), "--episodes", "4", "--action-noise", "0.1", "--save"]) == 0
+    assert "action noise 0.1)" in capsys.readouterr().out
+    [entry] = read_evaluations(tmp_path)
+    assert entry["action_noise"] == 0.1
+    assert main(["evaluate", str(tmp_path), "--episodes", "4", "--action-noise", "-1"]) == 2
+    assert "action_noise: must be a finite std >= 0" in capsys.readouterr().err
