@@ -20,6 +20,13 @@ NOISE_STREAM = 0x4E015E
 """Second word of the noise generator's seed, so its draws differ from the env's own."""
 
 
+def check_noise_std(std: float, name: str = "action noise") -> float:
+    """std as a float; a ValueError naming `name` unless it is a finite number >= 0."""
+    if not (isinstance(std, int | float) and math.isfinite(std) and std >= 0.0):
+        raise ValueError(f"{name}: must be a finite std >= 0, got {std!r}")
+    return float(std)
+
+
 class ActionNoise(gym.ActionWrapper):
     """Adds N(0, std²) to each velocity component of every action (every component but the grip,
     which the cloth envs put last when ``grip_action`` is set), then clips to the action space."""
@@ -28,9 +35,7 @@ class ActionNoise(gym.ActionWrapper):
         super().__init__(env)
         if not isinstance(env.action_space, gym.spaces.Box):
             raise ValueError(f"ActionNoise needs a Box action space, got {env.action_space}")
-        if not (isinstance(std, int | float) and math.isfinite(std) and std >= 0.0):
-            raise ValueError(f"action noise: must be a finite std >= 0, got {std!r}")
-        self.std = float(std)
+        self.std = check_noise_std(std)
         size = int(np.prod(env.action_space.shape))
         grip = bool(getattr(env.unwrapped, "grip_action", False))
         self.noisy_dims = size - 1 if grip else size

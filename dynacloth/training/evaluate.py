@@ -13,7 +13,7 @@ import gymnasium as gym
 import numpy as np
 from tqdm import tqdm
 
-from dynacloth.envs.action_noise import ActionNoise
+from dynacloth.envs.action_noise import ActionNoise, check_noise_std
 from dynacloth.training.checkpoint import BEST_POLICY_FILE, LAST_POLICY_FILE, load_policy
 from dynacloth.training.rollout import EVAL_STREAM, env_horizon, episode_seed, run_episodes
 from dynacloth.training.run_info import read_params
@@ -88,8 +88,7 @@ def evaluate(
         raise ValueError(f"frame_every: must be >= 1 step, got {frame_every}")
     if n_envs < 1:
         raise ValueError(f"n_envs must be at least 1, got {n_envs}")
-    if not (math.isfinite(action_noise) and action_noise >= 0.0):
-        raise ValueError(f"action_noise: must be a finite std >= 0, got {action_noise}")
+    action_noise = check_noise_std(action_noise, "action_noise")
     policy_file = _policy_file(run_dir, policy)
     params = read_params(run_dir)
     agent, policy_info = load_policy(policy_file)
@@ -133,7 +132,7 @@ def evaluate(
         written,
         seed,
         int(policy_info["epoch"]),
-        float(action_noise),
+        action_noise,
     )
 
 
