@@ -130,14 +130,15 @@ def method_claims(scores: Scores) -> list[Verdict]:
 
 
 def observation_claims(scores: Scores) -> list[Verdict]:
-    tasks = sorted({task for task, _ in scores})
+    # Every task is a cell of the claim, so a task without runs makes it "not tested", by name.
+    tasks = list(STATIC + DYNAMIC)
     verdicts = []
     for fewer in ("4 points", "12 points"):
         cells = [(t, label) for t in tasks for label in ("8 points", fewer)]
         verdicts.append(
             _check(
                 f"8 observed points do at least as well as {fewer[:-7]} on every task",
-                cells if cells else [("any task", "8 points")],
+                cells,
                 scores,
                 lambda v: all(v[i] >= v[i + 1] - 1e-9 for i in range(0, len(v), 2)),
             )

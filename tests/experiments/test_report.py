@@ -148,6 +148,8 @@ def test_the_ablations_8_point_runs_serve_the_observation_study_and_count_once(t
     assert "over 6 runs" in report  # not 8: the two 8-point runs are listed once under Compute
     line = next(line for line in report.splitlines() if "as well as 4 on every task" in line)
     assert "DiagonalFold 8 points: 0.75; DiagonalFold 4 points: 0.25" in line
+    # "every task": one task's runs cannot decide it, and the tasks without runs are named
+    assert "**not tested**" in line and "no runs of SidewaysFold 8 points, SidewaysFold 4 points" in line
 
 
 def test_runs_of_v1_are_judged_and_versions_are_not_mixed(tmp_path, capsys) -> None:
