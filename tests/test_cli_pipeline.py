@@ -34,7 +34,11 @@ def test_record_train_resume_plot_evaluate(tmp_path, capsys) -> None:
     assert (params["demos"], params["demos_file"], params["demo_episodes"]) == (str(demos), "demos.npz", 2)
     assert main(["plot", str(run), "--out", str(tmp_path / "fig")]) == 0
     assert (tmp_path / "fig" / "learning_curves.png").is_file()
-    assert main(["evaluate", str(run), "--episodes", "1"]) == 0
-    assert "success" in capsys.readouterr().out
+    assert main(["evaluate", str(run), "--episodes", "1", "--save"]) == 0
+    out = capsys.readouterr().out
+    assert "success" in out and "the cloth's anchor points" in out  # corner C, where a fold leaves it
+    [entry] = json.loads((run / "evaluations.json").read_text())
+    assert 0.0 <= entry["anchor_drift_median"] <= entry["anchor_drift_max"]
+    assert 0 <= entry["drifted_successes"] <= round(entry["success_rate"] * entry["episodes"])
     assert main(["evaluate", str(tmp_path / "does-not-exist"), "--episodes", "1"]) == 2
     assert f"no such run folder: {tmp_path / 'does-not-exist'}" in capsys.readouterr().err

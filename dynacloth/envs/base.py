@@ -71,6 +71,9 @@ class ClothGoalEnv(gym.Env[Observation, np.ndarray]):
     """A goal point is reached when within this distance (m)."""
     goal_points_uv: tuple[tuple[float, float], ...]
     """Grid coordinates (u, v) of the cloth points that must reach the goals, in goal order."""
+    anchor_points_uv: tuple[tuple[float, float], ...] = ()
+    """Grid coordinates of the cloth points the task's intended motion leaves where they started (a fold's
+    bottom layer). Success does not check them; ``anchor_drift()`` measures how far they moved."""
     camera: CameraView = CameraView()
     """Camera used by ``render``."""
     grip_action: bool = True
@@ -206,6 +209,16 @@ class ClothGoalEnv(gym.Env[Observation, np.ndarray]):
     def start_node_positions(self) -> np.ndarray:
         """Positions of every cloth node at the start of the episode, shape (N, 3): the cloth frame."""
         return self._start_node_positions.copy()
+
+    def anchor_drift(self) -> float | None:
+        """The largest distance (m) in the table plane any anchor point has moved since reset; None for a
+        task without anchor points. A success with a drift above ``distance_threshold`` reached the goals
+        by moving the whole cloth, not by the task's fold."""
+        if not self.anchor_points_uv:
+            return None
+        nodes = np.array([self.world.index.node_at(u, v) for u, v in self.anchor_points_uv])
+        moved = self.world.node_positions(nodes) - self._start_node_positions[nodes]
+        return float(np.linalg.norm(moved[:, :2], axis=1).max())
 
     @property
     def goal(self) -> np.ndarray:

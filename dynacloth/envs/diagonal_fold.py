@@ -27,6 +27,7 @@ class DiagonalFoldEnv(FlatClothEnv):
     horizon = 200
     distance_threshold = 0.05
     goal_points_uv = ((0.0, 0.0),)
+    anchor_points_uv = ((1.0, 1.0),)
 
     def __init__(self, task_config: DiagonalFoldConfig | None = None, **kwargs) -> None:
         super().__init__(task_config or DiagonalFoldConfig(), **kwargs)

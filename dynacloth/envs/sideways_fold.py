@@ -49,6 +49,7 @@ class SidewaysFoldEnv(FlatClothEnv):
     distance_threshold = 0.05
     goal_points_uv = ((0.0, 0.0), (1.0, 0.0))
     far_corners_uv = ((0.0, 1.0), (1.0, 1.0))
+    anchor_points_uv = far_corners_uv
 
     def __init__(self, task_config: SidewaysFoldConfig | None = None, **kwargs) -> None:
         super().__init__(task_config or SidewaysFoldConfig(), **kwargs)

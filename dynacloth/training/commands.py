@@ -238,6 +238,14 @@ def run_evaluate(args: argparse.Namespace) -> int:
         f"over {result.episodes} episodes with {result.policy_file.name} (epoch {result.policy_epoch}, "
         f"seed {result.seed}{noise})"
     )
+    if result.anchor_drift:
+        solved = round(result.success_rate * result.episodes)
+        drift = 100 * result.median_anchor_drift
+        print(
+            f"the cloth's anchor points (where a fold leaves them) moved {drift:.1f} cm"
+            f" (median; max {100 * max(result.anchor_drift):.1f}); {result.drifted_successes} of {solved}"
+            " successes moved them beyond the goal threshold, reaching the goals by moving the whole cloth"
+        )
     if args.save:
         from dynacloth.training.evaluation_log import record_evaluation
 

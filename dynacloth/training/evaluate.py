@@ -40,6 +40,16 @@ class EvalResult(NamedTuple):
     """The epoch whose policy was played."""
     action_noise: float = 0.0
     """Std of the Gaussian noise added to the policy's velocity actions (0: none)."""
+    anchor_drift: tuple[float, ...] = ()
+    """Per episode, how far the task's anchor points had moved at its end (m; ClothGoalEnv.anchor_drift);
+    empty for a task without anchor points."""
+    drifted_successes: int = 0
+    """Successful episodes whose anchor points moved more than the task's distance threshold: the goals
+    were reached by moving the whole cloth, not by the task's fold."""
+
+    @property
+    def median_anchor_drift(self) -> float | None:
+        return float(np.median(self.anchor_drift)) if self.anchor_drift else None
 
 
 def wilson_interval(successes: int, trials: int, z: float = Z_95) -> tuple[float, float]:
@@ -107,13 +117,20 @@ def evaluate(
         # Recorded episodes are played alone on the rendering env; the rest n_envs at a time.
         groups = [seeds[i : i + 1] for i in range(recorded)]
         groups += [seeds[i : i + len(envs)] for i in range(recorded, episodes, len(envs))]
-        successes = 0
+        successes, drifts, drifted_successes = 0, [], 0
+        threshold = float(getattr(env.unwrapped, "distance_threshold", np.inf))
         for index, group in enumerate(groups):
             recording = frames if index < recorded else None
             batch = run_episodes(
                 envs, agent.act_row_by_row, group, horizon, recording, frame_every=frame_every
             )
             successes += int(batch.is_success[:, -1].sum())
+            for each, solved in zip(envs, batch.is_success[:, -1], strict=False):
+                measure = getattr(each.unwrapped, "anchor_drift", None)
+                drift = measure() if measure is not None else None  # at the episode's end, before a reset
+                if drift is not None:
+                    drifts.append(drift)
+                    drifted_successes += int(bool(solved) and drift > threshold)
             bar.update(len(group))
             bar.set_postfix_str(f"{successes} solved", refresh=False)
         fps = video_fps(env, frame_every)
@@ -133,6 +150,8 @@ def evaluate(
         seed,
         int(policy_info["epoch"]),
         action_noise,
+        tuple(drifts),
+        drifted_successes,
     )
 
 

@@ -51,11 +51,23 @@ def record_evaluation(run_dir: str | os.PathLike[str], result: EvalResult) -> Pa
         "success_rate": float(result.success_rate),
         "ci_low": float(result.ci_low),
         "ci_high": float(result.ci_high),
+        **_anchor_fields(result),
         "time": datetime.now(timezone.utc).isoformat(timespec="seconds"),
         "dynacloth": package_version("dynacloth"),
     }
     kept = [e for e in read_evaluations(run_dir) if _measurement(e) != _measurement(entry)]
     return write_text_atomically(path, json.dumps([*kept, entry], indent=2) + "\n")
+
+
+def _anchor_fields(result: EvalResult) -> dict[str, Any]:
+    """The anchor points' drift, for tasks that have them (ClothGoalEnv.anchor_drift)."""
+    if not result.anchor_drift:
+        return {}
+    return {
+        "anchor_drift_median": float(result.median_anchor_drift),
+        "anchor_drift_max": float(max(result.anchor_drift)),
+        "drifted_successes": int(result.drifted_successes),
+    }
 
 
 def action_noise_of(entry: dict[str, Any]) -> float:

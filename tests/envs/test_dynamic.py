@@ -26,6 +26,7 @@ def final_info(env_id: str, make_motion, seed: int) -> dict:
     for _ in range(env.horizon):
         _, _, _, _, info = env.step(motion())
     info["distance"] = np.linalg.norm(env.world.node_positions(env.goal_nodes) - env.goal, axis=1)
+    info["anchor_drift"] = env.anchor_drift()
     return info
 
 
@@ -34,6 +35,16 @@ def final_info(env_id: str, make_motion, seed: int) -> dict:
 def test_slow_carry_solves_the_static_task(version: str, seed: int) -> None:
     info = final_info(f"dynacloth/DiagonalFold-{version}", lambda: motions.diagonal_carry(speed=0.1), seed)
     assert info["is_success"], info["distance"]
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_the_diagonal_demonstrator_folds_the_cloth_in_place(seed: int) -> None:
+    # Its 0.5 m/s carry leaves corner C within the goal threshold of where it was (the 0.1 m/s carry
+    # above pushes it 6-8 cm on v1: laying the corner slowly next to C drags C along).
+    env_id = "dynacloth/DiagonalFold-v1"
+    info = final_info(env_id, motions.reference_motions(env_id)["swing"], seed)
+    assert info["is_success"], info["distance"]
+    assert info["anchor_drift"] <= 0.05, info["anchor_drift"]
 
 
 @pytest.mark.parametrize("version", VERSIONS)
@@ -68,6 +79,29 @@ def test_corner_holding_swing_solves_sideways_on_v1(seed: int) -> None:
     info = final_info(env_id, motions.reference_motions(env_id)["swing"], seed)
     assert info["is_success"], info["distance"]
     assert not info["sim_unstable"]
+    assert info["anchor_drift"] <= 0.05  # a fold: the far corners stay where they were
+
+
+@pytest.mark.parametrize("task", ["DiagonalFold", "SidewaysFold"])
+def test_dragging_the_cloth_moves_its_anchor_points(task: str) -> None:
+    # The goals can be reached without a fold by sliding the whole cloth (a light cloth slides easily);
+    # anchor_drift is what tells the two apart, so it must see a drag.
+    env = gym.make(f"dynacloth/{task}-v1").unwrapped
+    env.reset(seed=0)
+    assert env.anchor_drift() == 0.0
+    drag = motions.ScriptedMotion(
+        [motions.Hold(1, grip=True), motions.Sweep((-0.5, -0.5, 0.0), steps=30, grip=True)]
+    )
+    drag.reset(env)
+    for _ in range(60):
+        env.step(drag())
+    assert env.anchor_drift() > 0.1
+
+
+def test_placing_has_no_anchor_points() -> None:
+    env = gym.make("dynacloth/PlaceOnTable-v1").unwrapped
+    env.reset(seed=0)
+    assert env.anchor_drift() is None
 
 
 def test_fast_swing_solves_some_sideways_episodes_on_v0() -> None:

@@ -124,3 +124,13 @@ def test_horizon_truncates_and_never_terminates(env_id: str) -> None:
         _, _, terminated, truncated, _ = env.step(zero)
         assert not terminated
         assert truncated == (step == horizon)
+
+
+@pytest.mark.parametrize("env_id", [t.env_id for t in TASKS])
+def test_anchor_points_start_where_they_are_and_are_not_goal_points(env_id: str) -> None:
+    env = make(env_id).unwrapped
+    env.reset(seed=0)
+    anchors = set(env.anchor_points_uv)
+    assert anchors.isdisjoint(env.goal_points_uv)
+    assert all(0.0 <= u <= 1.0 and 0.0 <= v <= 1.0 for u, v in anchors)
+    assert env.anchor_drift() == (0.0 if anchors else None)
