@@ -42,17 +42,21 @@ def run_rollout(args: argparse.Namespace) -> int:
     render_mode = "rgb_array" if args.video else None
     env = gym.make(task.env_id, observed_points=args.observed_points, render_mode=render_mode)
     frames: list[np.ndarray] = []
-    successes = []
+    successes, drifts = [], []
     start = time.perf_counter()
     for episode in tqdm(range(args.episodes), desc=f"{task.name} ({args.policy})", unit="episode"):
-        successes.append(
-            _play(env, args.policy, task.env_id, args.seed + episode, frames if args.video else None)
-        )
+        recording = frames if args.video else None
+        success, drift = _play(env, args.policy, task.env_id, args.seed + episode, recording)
+        successes.append(success)
+        drifts.append(drift)
     elapsed = time.perf_counter() - start
     env.close()
-    for episode, success in enumerate(successes):
-        print(f"episode {episode} (seed {args.seed + episode}): {'success' if success else 'failure'}")
+    for episode, (success, drift) in enumerate(zip(successes, drifts, strict=True)):
+        moved = "" if drift is None else f", anchor points moved {100 * drift:.1f} cm"
+        print(f"episode {episode} (seed {args.seed + episode}): {'success' if success else 'failure'}{moved}")
     print(f"success rate {np.mean(successes):.2f} over {args.episodes} episodes, {elapsed:.1f} s")
+    if drifts[0] is not None:
+        print(f"anchor points moved {100 * np.median(drifts):.1f} cm (median; max {100 * max(drifts):.1f})")
     if args.video:
         import imageio.v2 as imageio
 
@@ -62,7 +66,10 @@ def run_rollout(args: argparse.Namespace) -> int:
     return 0
 
 
-def _play(env: gym.Env, policy: str, task: str, seed: int, frames: list[np.ndarray] | None) -> bool:
+def _play(
+    env: gym.Env, policy: str, task: str, seed: int, frames: list[np.ndarray] | None
+) -> tuple[bool, float | None]:
+    """One episode: whether it succeeded, and how far the task's anchor points moved (None: it has none)."""
     env.reset(seed=seed)
     env.action_space.seed(seed)
     motion = None if policy == "random" else motions.reference_motions(task)[policy]()
@@ -77,4 +84,4 @@ def _play(env: gym.Env, policy: str, task: str, seed: int, frames: list[np.ndarr
         if frames is not None and step % 2 == 0:
             frames.append(env.render())
         step += 1
-    return bool(info["is_success"])
+    return bool(info["is_success"]), env.unwrapped.anchor_drift()

@@ -12,7 +12,8 @@ def test_rollout_reports_success_and_writes_a_video(tmp_path, capsys) -> None:
     code = main(["rollout", "--task", "diagonal-fold", "--episodes", "1", "--video", str(video)])
     out = capsys.readouterr().out
     assert code == 0
-    assert "episode 0 (seed 0): success" in out
+    assert "episode 0 (seed 0): success, anchor points moved" in out  # the carry folds: corner C stays
+    assert "anchor points moved" in out.splitlines()[-2]
     frames = imageio.mimread(video)
     assert len(frames) == 100 and frames[0].shape == (480, 640, 3)
 
