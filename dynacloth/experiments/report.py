@@ -21,7 +21,7 @@ import numpy as np
 
 from dynacloth.experiments.curves import RunCurve, group_curves, read_runs
 from dynacloth.experiments.files import write_text_atomically
-from dynacloth.training.evaluation_log import best_policy_evaluation
+from dynacloth.training.evaluation_log import anchor_drift_evaluation, best_policy_evaluation
 
 LAST_EPOCHS = 3
 SOLVED = 0.8
@@ -247,8 +247,9 @@ def _evaluation_table(runs: list[RunCurve]) -> str | None:
     row per run and the median over the seeds of each task, method and observation size; None when no
     run has one."""
     lines = [
-        "| run | task | method | points | seed | best policy's epoch | success on fresh episodes (95 % CI) |",
-        "|---|---|---|---|---|---|---|",
+        "| run | task | method | points | seed | best policy's epoch | success on fresh episodes (95 % CI) "
+        "| anchor points moved (median); successes that moved them beyond the goal threshold |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     groups: dict[tuple[str, str, str], list[float]] = {}
     for run in runs:
@@ -260,7 +261,7 @@ def _evaluation_table(runs: list[RunCurve]) -> str | None:
         lines.append(
             f"| `{run.run_dir}` | {task} | {run.method} | {points} | {run.seed} | {entry['policy_epoch']} | "
             f"{entry['success_rate']:.2f} ({entry['ci_low']:.2f}-{entry['ci_high']:.2f}) on "
-            f"{entry['episodes']}, seed {entry['seed']} |"
+            f"{entry['episodes']}, seed {entry['seed']} | {_anchor_cell(run.run_dir)} |"
         )
         groups.setdefault((task, run.method, points), []).append(entry["success_rate"])
     if not groups:
@@ -271,6 +272,17 @@ def _evaluation_table(runs: list[RunCurve]) -> str | None:
         for (task, method, points), values in sorted(groups.items())
     ]
     return "\n".join(lines) + "\n\nMedian over seeds: " + "; ".join(medians) + ".\n"
+
+
+def _anchor_cell(run_dir: Path) -> str:
+    entry = anchor_drift_evaluation(run_dir)
+    if entry is None:
+        return "-"
+    solved = round(entry["success_rate"] * entry["episodes"])
+    return (
+        f"{100 * entry['anchor_drift_median']:.1f} cm; {entry['drifted_successes']} of {solved} "
+        f"(on {entry['episodes']}, seed {entry['seed']})"
+    )
 
 
 def write_report(
@@ -342,8 +354,10 @@ def write_report(
         sections.append(
             "## Best policies on fresh episodes\n\n"
             "Each run's best policy (by its test success), played without noise on fresh episodes by "
-            "`dynacloth evaluate --save`: a steadier score than the last epochs' 10 test episodes.\n\n"
-            + evaluations
+            "`dynacloth evaluate --save`: a steadier score than the last epochs' 10 test episodes. "
+            "The anchor points are the cloth points the task's fold leaves where they were (none on "
+            "Placing); a success that moved them beyond the goal threshold reached the goals by moving "
+            "the whole cloth, not by folding it.\n\n" + evaluations
         )
     if all_runs:
         sections.append("## Compute\n\n" + _compute_table(all_runs))

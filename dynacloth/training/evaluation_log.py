@@ -90,3 +90,14 @@ def best_policy_evaluation(
         if e["policy"] == "best_policy.pt" and action_noise_of(e) == action_noise
     ]
     return max(reversed(best), key=lambda e: e["episodes"]) if best else None
+
+
+def anchor_drift_evaluation(run_dir: str | os.PathLike[str]) -> dict[str, Any] | None:
+    """The run's latest noise-free evaluation of its best policy that measured the anchor points' drift
+    (``anchor_drift_median``; tasks with anchor points, evaluated since it is recorded), or None."""
+    measured = [
+        e
+        for e in read_evaluations(run_dir)
+        if e["policy"] == "best_policy.pt" and action_noise_of(e) == 0.0 and "anchor_drift_median" in e
+    ]
+    return measured[-1] if measured else None

@@ -185,3 +185,20 @@ def test_recorded_evaluations_of_best_policies_are_reported_with_their_median(tm
     assert "| 0.96 (0.91-0.99) on 100, seed 500 |" in report
     assert "Median over seeds: SidewaysFold ddpg-demo-her: 0.93 over 3 seeds." in report
     assert "unevaluated" not in report.split("## Best policies")[1].split("## Compute")[0]
+    assert report.count("| - |") == 3  # no run's evaluation measured its anchor points yet
+
+
+def test_the_anchor_points_drift_is_reported_from_the_evaluation_that_measured_it(tmp_path) -> None:
+    from pathlib import Path
+
+    from dynacloth.training.evaluate import EvalResult
+    from dynacloth.training.evaluation_log import record_evaluation
+
+    run = fake_run(tmp_path / "runs" / "s0", "dynacloth/SidewaysFold-v1", "ddpg-demo-her", 0, [0.2, 0.9])
+    policy = Path("best_policy.pt")
+    record_evaluation(run, EvalResult(0.9, 0.8, 0.95, 100, policy, None, 500, 1))
+    drifts = (0.20, 0.17, 0.02, 0.16)  # the third episode failed, the others slid the cloth
+    record_evaluation(run, EvalResult(0.75, 0.3, 0.95, 4, policy, None, 500, 1, 0.0, drifts, 3))
+    assert main(["report", "--ablation", str(tmp_path / "runs"), "--out", str(tmp_path / "report")]) == 0
+    row = next(line for line in (tmp_path / "report" / "report.md").read_text().splitlines() if "| `" in line)
+    assert "| 0.90 (0.80-0.95) on 100, seed 500 | 16.5 cm; 3 of 3 (on 4, seed 500) |" in row
