@@ -241,10 +241,15 @@ def run_evaluate(args: argparse.Namespace) -> int:
     if result.anchor_drift:
         solved = round(result.success_rate * result.episodes)
         drift = 100 * result.median_anchor_drift
+        slid = (
+            f"; {result.drifted_successes} of {solved} successes moved them beyond the goal threshold,"
+            " reaching the goals by moving the whole cloth"
+            if solved
+            else ""
+        )
         print(
             f"the cloth's anchor points (where a fold leaves them) moved {drift:.1f} cm"
-            f" (median; max {100 * max(result.anchor_drift):.1f}); {result.drifted_successes} of {solved}"
-            " successes moved them beyond the goal threshold, reaching the goals by moving the whole cloth"
+            f" (median; max {100 * max(result.anchor_drift):.1f}){slid}"
         )
     if args.save:
         from dynacloth.training.evaluation_log import record_evaluation
