@@ -28,6 +28,8 @@ SOLVED = 0.8
 """A task counts as solved by a method when its median final success is at least this."""
 UNSOLVED = 0.1
 """... and as not solved when at most this."""
+ROUNDING = 1e-9
+"""Slack in those comparisons: a mean of test success rates (0.9, 0.7, 0.8) is 0.7999999999999999."""
 SIGNIFICANCE = 0.05
 """Level of the test behind "randomisation hurts a dynamic task significantly" (the paper's word)."""
 TASK_NAMES = {
@@ -100,31 +102,31 @@ def method_claims(scores: Scores) -> list[Verdict]:
             "DDPG alone solves no task",
             [(t, "ddpg") for t in every],
             scores,
-            lambda v: max(v) <= UNSOLVED,
+            lambda v: max(v) <= UNSOLVED + ROUNDING,
         ),
         _check(
             "Without HER (DDPG + demonstrations) no task is solved",
             [(t, "ddpg-demo") for t in every],
             scores,
-            lambda v: max(v) <= UNSOLVED,
+            lambda v: max(v) <= UNSOLVED + ROUNDING,
         ),
         _check(
             "DDPG + HER solves the static task",
             [(t, "ddpg-her") for t in STATIC],
             scores,
-            lambda v: min(v) >= SOLVED,
+            lambda v: min(v) >= SOLVED - ROUNDING,
         ),
         _check(
             "DDPG + HER does not solve the dynamic tasks",
             [(t, "ddpg-her") for t in DYNAMIC],
             scores,
-            lambda v: max(v) < SOLVED,
+            lambda v: max(v) < SOLVED - ROUNDING,
         ),
         _check(
             "DDPG + HER + demonstrations solves all three tasks",
             [(t, "ddpg-demo-her") for t in every],
             scores,
-            lambda v: min(v) >= SOLVED,
+            lambda v: min(v) >= SOLVED - ROUNDING,
         ),
     ]
 

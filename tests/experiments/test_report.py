@@ -202,3 +202,16 @@ def test_the_anchor_points_drift_is_reported_from_the_evaluation_that_measured_i
     assert main(["report", "--ablation", str(tmp_path / "runs"), "--out", str(tmp_path / "report")]) == 0
     row = next(line for line in (tmp_path / "report" / "report.md").read_text().splitlines() if "| `" in line)
     assert "| 0.90 (0.80-0.95) on 100, seed 500 | 16.5 cm; 3 of 3 (on 4, seed 500) |" in row
+
+
+def test_a_mean_of_exactly_the_solved_level_counts_as_solved(tmp_path) -> None:
+    # (0.9 + 0.7 + 0.8) / 3 is 0.7999999999999999 in floating point: still "solved" (>= 0.8).
+    for seed in range(3):
+        fake_run(tmp_path / "runs" / f"s{seed}", DIAG, "ddpg-her", seed, [0.0, 0.9, 0.7, 0.8])
+    assert main(["report", "--ablation", str(tmp_path / "runs"), "--out", str(tmp_path / "report")]) == 0
+    line = next(
+        line
+        for line in (tmp_path / "report" / "report.md").read_text().splitlines()
+        if line.startswith("| DDPG + HER solves the static task")
+    )
+    assert "**supported**" in line and "0.80" in line
