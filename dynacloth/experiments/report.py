@@ -142,7 +142,7 @@ def observation_claims(scores: Scores) -> list[Verdict]:
                 f"8 observed points do at least as well as {fewer[:-7]} on every task",
                 cells,
                 scores,
-                lambda v: all(v[i] >= v[i + 1] - 1e-9 for i in range(0, len(v), 2)),
+                lambda v: all(v[i] >= v[i + 1] - ROUNDING for i in range(0, len(v), 2)),
             )
         )
     return verdicts
