@@ -3,7 +3,8 @@
     python scripts/check_dynamic.py [--episodes 20] [--tasks sideways-fold place-on-table] [--version v1]
 
 This is the evidence behind "the dynamic tasks are dynamic": a slow pick-and-place inside the workspace
-fails them, a fast swing can solve them; the static task is solved by the slow carry too.
+fails them, a fast swing can solve them; the static task is solved by its demonstrator's carry (0.5 m/s),
+and up to v1 by the slow carry too (from v2 the slow carry drags the corner a fold leaves in place).
 """
 
 from __future__ import annotations
@@ -56,7 +57,8 @@ def main() -> None:
     print(f"{'task':<16}{'motion':<28}{'success':>9}{'median worst distance':>24}")
     for name in args.tasks:
         task = task_entry(name, version=args.version)
-        swing = {"fast swing": motions.reference_motions(task.env_id)["swing"]} if task.dynamic else {}
+        reference = motions.reference_motions(task.env_id)["swing"]
+        swing = {"fast swing" if task.dynamic else "carry (0.5 m/s)": reference}
         for label, make_motion in {**swing, **SLOW_MOTIONS[task.name]}.items():
             start = time.perf_counter()
             rate, median = success_rate(task.env_id, make_motion, range(args.episodes))

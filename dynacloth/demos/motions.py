@@ -474,16 +474,16 @@ _V1_PLACE_SWING = {
 }
 """place_swing's parameters for the v1 cloth (a cross-entropy search, see the README)."""
 
+_V1_MOTIONS = {
+    **_V0_MOTIONS,
+    "sideways-fold": {"swing": sideways_corner_swing, "quasi-static": sideways_quasi_static},
+    "place-on-table": {"swing": partial(place_swing, **_V1_PLACE_SWING), "quasi-static": place_quasi_static},
+}
+
 REFERENCE_MOTIONS: dict[str, dict[str, dict[str, Callable[[], ScriptedMotion]]]] = {
     "v0": _V0_MOTIONS,
-    "v1": {
-        **_V0_MOTIONS,
-        "sideways-fold": {"swing": sideways_corner_swing, "quasi-static": sideways_quasi_static},
-        "place-on-table": {
-            "swing": partial(place_swing, **_V1_PLACE_SWING),
-            "quasi-static": place_quasi_static,
-        },
-    },
+    "v1": _V1_MOTIONS,
+    "v2": _V1_MOTIONS,  # v2 changes the folding tasks' success, not the cloth the motions were tuned on
 }
 """Each environment version's reference motions, by task and policy name. The static task needs no
 swing: its "swing" is the ordinary carry, and its quasi-static one the same carry at 0.1 m/s."""

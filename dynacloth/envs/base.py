@@ -18,7 +18,7 @@ from dynacloth.envs.observation import ObservationLayout, observed_nodes
 from dynacloth.sim.config import WorldConfig
 from dynacloth.sim.render import CameraView, WorldRenderer
 from dynacloth.sim.scene import SceneLayout
-from dynacloth.sim.versions import LATEST_VERSION, physics_preset
+from dynacloth.sim.versions import LATEST_VERSION, goal_includes_anchors, physics_preset
 from dynacloth.sim.world import NO_NODE, ClothWorld, Workspace
 
 Observation = dict[str, np.ndarray]
@@ -73,7 +73,11 @@ class ClothGoalEnv(gym.Env[Observation, np.ndarray]):
     """Grid coordinates (u, v) of the cloth points that must reach the goals, in goal order."""
     anchor_points_uv: tuple[tuple[float, float], ...] = ()
     """Grid coordinates of the cloth points the task's intended motion leaves where they started (a fold's
-    bottom layer). Success does not check them; ``anchor_drift()`` measures how far they moved."""
+    bottom layer). From v2 their start positions follow the task's goal points in the desired goal, so
+    success needs them within ``distance_threshold`` of where they started; before v2 success ignores
+    them. ``anchor_drift()`` measures how far they moved in any version."""
+    latest_version: str = LATEST_VERSION
+    """The newest environment version that changed this task: what an env built without ``version`` is."""
     camera: CameraView = CameraView()
     """Camera used by ``render``."""
     grip_action: bool = True
@@ -88,12 +92,13 @@ class ClothGoalEnv(gym.Env[Observation, np.ndarray]):
         render_mode: str | None = None,
         render_width: int = 640,
         render_height: int = 480,
-        version: str = LATEST_VERSION,
+        version: str | None = None,
     ) -> None:
         if render_mode not in (None, *self.metadata["render_modes"]):
             raise ValueError(f"render_mode: must be None or 'rgb_array', got {render_mode!r}")
         if world_config is not None and not isinstance(world_config, WorldConfig):
             raise TypeError(f"world_config: expected a WorldConfig, got {type(world_config).__name__}")
+        version = version or self.latest_version
         self.version = version
         self.world_config = world_config or physics_preset(version)
         self.render_mode = render_mode
@@ -101,7 +106,14 @@ class ClothGoalEnv(gym.Env[Observation, np.ndarray]):
         self.world = ClothWorld(self.world_config, self._scene_layout())
         self.observed_points = observed_points
         self.observed_nodes = observed_nodes(self.world.index, observed_points)
+        self.anchor_nodes = np.array(
+            [self.world.index.node_at(u, v) for u, v in self.anchor_points_uv], dtype=np.int64
+        )
+        self.goal_includes_anchors = goal_includes_anchors(version) and len(self.anchor_nodes) > 0
+        """Whether the desired goal ends with the anchor points' start positions (v2 on, folding tasks)."""
         self.goal_nodes = self._goal_nodes()
+        if self.goal_includes_anchors:
+            self.goal_nodes = np.concatenate([self.goal_nodes, self.anchor_nodes])
         self.observation_layout = ObservationLayout(len(self.observed_nodes), self.world.layout.n_grippers)
         goal_dim = 3 * len(self.goal_nodes)
         self.observation_space = gym.spaces.Dict(
@@ -124,7 +136,7 @@ class ClothGoalEnv(gym.Env[Observation, np.ndarray]):
     def _scene_layout(self) -> SceneLayout: ...
 
     def _goal_nodes(self) -> np.ndarray:
-        """Nodes whose positions form ``achieved_goal``, in goal order."""
+        """Nodes of the task's goal points, in goal order (``achieved_goal`` adds the anchors from v2)."""
         return np.array([self.world.index.node_at(u, v) for u, v in self.goal_points_uv])
 
     @abstractmethod
@@ -157,9 +169,11 @@ class ClothGoalEnv(gym.Env[Observation, np.ndarray]):
         goal = self._sample_goal(self.np_random)
         self.world.set_goal_markers(goal)
         self.world.forward()
-        self._goal = goal.ravel().astype(np.float64)
         self._steps = 0
         self._start_node_positions = self.world.node_positions()
+        if self.goal_includes_anchors:
+            goal = np.concatenate([goal, self._start_node_positions[self.anchor_nodes]])
+        self._goal = goal.ravel().astype(np.float64)
         obs = self._get_obs()
         self._last_obs = obs
         return obs, self._info(obs, unstable=False)
@@ -214,15 +228,16 @@ class ClothGoalEnv(gym.Env[Observation, np.ndarray]):
         """The largest distance (m) in the table plane any anchor point has moved since reset; None for a
         task without anchor points. A success with a drift above ``distance_threshold`` reached the goals
         by moving the whole cloth, not by the task's fold."""
-        if not self.anchor_points_uv:
+        if not len(self.anchor_nodes):
             return None
-        nodes = np.array([self.world.index.node_at(u, v) for u, v in self.anchor_points_uv])
+        nodes = self.anchor_nodes
         moved = self.world.node_positions(nodes) - self._start_node_positions[nodes]
         return float(np.linalg.norm(moved[:, :2], axis=1).max())
 
     @property
     def goal(self) -> np.ndarray:
-        """The current episode's goal points, shape (n_goal_points, 3)."""
+        """The current episode's desired goal as points, shape (n_points, 3): the task's goal points in
+        ``goal_points_uv`` order, then (from v2) the anchor points' start positions."""
         return self._goal.reshape(-1, 3).copy()
 
     @property

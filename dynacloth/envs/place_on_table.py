@@ -54,6 +54,7 @@ class PlaceOnTableEnv(ClothGoalEnv):
     held_corners_uv = ((0.0, 1.0), (1.0, 1.0))
     camera = CameraView(lookat=(-0.15, 0.0, -0.05), distance=1.0, azimuth=20.0, elevation=-30.0)
     grip_action = False
+    latest_version = "v1"  # v2 changed only the folding tasks (their anchor points)
 
     def __init__(self, task_config: PlaceOnTableConfig | None = None, **kwargs) -> None:
         self.task_config = task_config or PlaceOnTableConfig()

@@ -173,6 +173,8 @@ place_on_table_v0_vector_env = _vector_env_of("dynacloth/PlaceOnTable-v0")
 diagonal_fold_v1_vector_env = _vector_env_of("dynacloth/DiagonalFold-v1")
 sideways_fold_v1_vector_env = _vector_env_of("dynacloth/SidewaysFold-v1")
 place_on_table_v1_vector_env = _vector_env_of("dynacloth/PlaceOnTable-v1")
+diagonal_fold_v2_vector_env = _vector_env_of("dynacloth/DiagonalFold-v2")
+sideways_fold_v2_vector_env = _vector_env_of("dynacloth/SidewaysFold-v2")
 
 
 def vector_entry_point(env_id: str) -> str:

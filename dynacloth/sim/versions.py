@@ -9,9 +9,16 @@ from __future__ import annotations
 
 import dataclasses
 
-from dynacloth.sim.config import ClothConfig, GripperConfig, PhysicsConfig, TableConfig, WorldConfig
+from dynacloth.sim.config import (
+    ClothConfig,
+    DomainRandomisation,
+    GripperConfig,
+    PhysicsConfig,
+    TableConfig,
+    WorldConfig,
+)
 
-VERSIONS: tuple[str, ...] = ("v0", "v1")
+VERSIONS: tuple[str, ...] = ("v0", "v1", "v2")
 """Every environment version, oldest first."""
 LATEST_VERSION = VERSIONS[-1]
 
@@ -45,8 +52,55 @@ _PRESETS: dict[str, WorldConfig] = {
             max_edge_strain=4.0,
         ),
     ),
-    "v1": WorldConfig(),
+    # A light (0.15 kg/m^2) cloth with stiff edges (strain under 10 % in a swing) and air drag.
+    "v1": WorldConfig(
+        cloth=ClothConfig(
+            side=0.3,
+            nodes_per_side=9,
+            mass=0.0135,
+            node_radius=0.004,
+            edge_timeconst=0.004,
+            edge_impedance=0.995,
+            bending_young=3e5,
+            bending_thickness=1e-3,
+            poisson=0.2,
+            damping=1e-4,
+            friction=1.0,
+            air_damping=2.0,
+            self_collision=True,
+        ),
+        table=TableConfig(half_size=0.3, thickness=0.04, height=0.6, friction=1.0),
+        gripper=GripperConfig(
+            radius=0.012, max_speed=2.0, grasp_radius=0.03, grasp_timeconst=0.008, response_time=0.0
+        ),
+        physics=PhysicsConfig(
+            timestep=0.002,
+            substeps=10,
+            solver_iterations=100,
+            solver_tolerance=1e-6,
+            gravity=9.81,
+            max_node_speed=20.0,
+            max_edge_strain=1.0,
+        ),
+        randomisation=DomainRandomisation(),
+    ),
+    # v1's physics; what v2 changes is the folding tasks' success (see ``goal_includes_anchors``).
+    "v2": WorldConfig(),
 }
+
+_ANCHORED_GOALS_SINCE = "v2"
+
+
+def goal_includes_anchors(version: str) -> bool:
+    """Whether a folding task's desired goal also holds its anchor points' start positions (from v2 on).
+
+    Before v2, success only checked the moved corners, and a policy could reach their goals by sliding
+    the whole cloth across the table instead of folding it. From v2 the points a fold leaves in place must
+    also end within the goal threshold of where they started (a reading of the paper's "both pairs of
+    adjacent vertices" of Sideways Folding; corner C of Diagonal Folding). Tasks without anchor points are
+    unchanged."""
+    physics_preset(version)  # refuses an unknown version
+    return VERSIONS.index(version) >= VERSIONS.index(_ANCHORED_GOALS_SINCE)
 
 
 def physics_preset(version: str) -> WorldConfig:

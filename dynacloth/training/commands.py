@@ -111,13 +111,13 @@ def add_evaluate_parser(subparsers: Any) -> argparse.ArgumentParser:
     return parser
 
 
-def resolve_env_id(task: str) -> str:
-    """dynacloth.envs.resolve_task_id(task): the Gymnasium id of a task name, a dynacloth id checked
+def resolve_env_id(task: str, version: str | None = None) -> str:
+    """dynacloth.envs.resolve_task_id(task, version): the Gymnasium id of a task name, a dynacloth id checked
     against the tasks (task_entry's ValueError if it is none), any other id as is (it may be registered
     later, e.g. by a sweep's worker)."""
     from dynacloth.envs import resolve_task_id  # lazy: the envs pull in MuJoCo
 
-    return resolve_task_id(task)
+    return resolve_task_id(task, version)
 
 
 def require_registered(task: str, env_id: str) -> None:

@@ -22,7 +22,7 @@ def test_record_writes_demonstrations_and_metadata(tmp_path, capsys) -> None:
     assert batch.obs.shape == (2, 201, 55) and batch.action.shape == (2, 200, 4)
     assert np.all(batch.is_success[:, -1] == 1)
     metadata = read_demo_metadata(path)
-    assert metadata["env_id"] == "dynacloth/DiagonalFold-v1"
+    assert metadata["env_id"] == "dynacloth/DiagonalFold-v2"
     assert metadata["env_kwargs"] == {"observed_points": 8}
     assert (metadata["seed"], metadata["randomisation"], metadata["action_noise"]) == (3, "none", 0.1)
     assert metadata["only_successful"] is True and metadata["n_episodes"] == 2
@@ -39,7 +39,7 @@ def test_record_writes_demonstrations_and_metadata(tmp_path, capsys) -> None:
 
     assert main(["demos", "info", str(path)]) == 0
     info = capsys.readouterr().out
-    assert "2 episodes x 200 steps; obs 55, goal 3, action 4" in info and "DiagonalFold-v1" in info
+    assert "2 episodes x 200 steps; obs 55, goal 6, action 4" in info and "DiagonalFold-v2" in info
 
 
 def test_record_all_episodes_with_other_settings(tmp_path, capsys) -> None:

@@ -1,6 +1,7 @@
 """The dynamic tasks really are dynamic: a slow pick-and-place fails them, a fast swing solves them.
 
-The static task is the control: the same kind of slow carry solves Diagonal Folding. The full success
+The static task is the control: the same kind of slow carry solves Diagonal Folding up to v1 (on v2 it drags
+the corner that should stay, and the 0.5 m/s demonstrator's carry is the control). The full success
 rates over 20 seeds come from ``python scripts/check_dynamic.py`` (see the README). Every claim is
 checked on the latest version; v0's own reference swings keep their checks on v0.
 """
@@ -12,9 +13,11 @@ import numpy as np
 import pytest
 
 from dynacloth.demos import motions
+from dynacloth.envs import task_entry
 
 SEEDS = (0, 1)
-VERSIONS = ("v0", "v1")
+VERSIONS = ("v0", "v1", "v2")
+"""Every version of the suite; a task a version did not change is played at its newest before it."""
 
 
 def final_info(env_id: str, make_motion, seed: int) -> dict:
@@ -30,7 +33,7 @@ def final_info(env_id: str, make_motion, seed: int) -> dict:
     return info
 
 
-@pytest.mark.parametrize("version", VERSIONS)
+@pytest.mark.parametrize("version", ["v0", "v1"])
 @pytest.mark.parametrize("seed", SEEDS)
 def test_slow_carry_solves_the_static_task(version: str, seed: int) -> None:
     info = final_info(f"dynacloth/DiagonalFold-{version}", lambda: motions.diagonal_carry(speed=0.1), seed)
@@ -38,10 +41,20 @@ def test_slow_carry_solves_the_static_task(version: str, seed: int) -> None:
 
 
 @pytest.mark.parametrize("seed", SEEDS)
-def test_the_diagonal_demonstrator_folds_the_cloth_in_place(seed: int) -> None:
+def test_on_v2_the_slow_carry_drags_corner_c_out_of_its_threshold(seed: int) -> None:
+    # Laying corner A slowly next to C drags C along (6-8 cm on these seeds): v2 counts it a failure,
+    # while the 0.5 m/s demonstrator below folds in place.
+    info = final_info("dynacloth/DiagonalFold-v2", lambda: motions.diagonal_carry(speed=0.1), seed)
+    assert info["anchor_drift"] > 0.05
+    assert not info["is_success"]
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+@pytest.mark.parametrize("version", ["v1", "v2"])
+def test_the_diagonal_demonstrator_folds_the_cloth_in_place(seed: int, version: str) -> None:
     # Its 0.5 m/s carry leaves corner C within the goal threshold of where it was (the 0.1 m/s carry
     # above pushes it 6-8 cm on v1: laying the corner slowly next to C drags C along).
-    env_id = "dynacloth/DiagonalFold-v1"
+    env_id = f"dynacloth/DiagonalFold-{version}"
     info = final_info(env_id, motions.reference_motions(env_id)["swing"], seed)
     assert info["is_success"], info["distance"]
     assert info["anchor_drift"] <= 0.05, info["anchor_drift"]
@@ -52,14 +65,14 @@ def test_the_diagonal_demonstrator_folds_the_cloth_in_place(seed: int) -> None:
 @pytest.mark.parametrize(
     ("task", "slow"),
     [
-        ("SidewaysFold", motions.sideways_quasi_static),
-        ("SidewaysFold", lambda: motions.sideways_quasi_static(grasp_u=0.5)),
-        ("PlaceOnTable", motions.place_quasi_static),
+        ("sideways-fold", motions.sideways_quasi_static),
+        ("sideways-fold", lambda: motions.sideways_quasi_static(grasp_u=0.5)),
+        ("place-on-table", motions.place_quasi_static),
     ],
     ids=["sideways-corner", "sideways-edge-midpoint", "placing"],
 )
 def test_quasi_static_motion_fails_the_dynamic_tasks(task: str, slow, seed: int, version: str) -> None:
-    info = final_info(f"dynacloth/{task}-{version}", slow, seed)
+    info = final_info(task_entry(task, version).env_id, slow, seed)
     assert not info["is_success"], info["distance"]
     assert not info["sim_unstable"]
 
@@ -67,15 +80,16 @@ def test_quasi_static_motion_fails_the_dynamic_tasks(task: str, slow, seed: int,
 @pytest.mark.parametrize("version", VERSIONS)
 @pytest.mark.parametrize("seed", SEEDS)
 def test_fast_swing_solves_placing(version: str, seed: int) -> None:
-    env_id = f"dynacloth/PlaceOnTable-{version}"
+    env_id = task_entry("place-on-table", version).env_id
     info = final_info(env_id, motions.reference_motions(env_id)["swing"], seed)
     assert info["is_success"], info["distance"]
     assert not info["sim_unstable"]
 
 
+@pytest.mark.parametrize("version", ["v1", "v2"])
 @pytest.mark.parametrize("seed", SEEDS)
-def test_corner_holding_swing_solves_sideways_on_v1(seed: int) -> None:
-    env_id = "dynacloth/SidewaysFold-v1"
+def test_corner_holding_swing_solves_sideways(seed: int, version: str) -> None:
+    env_id = f"dynacloth/SidewaysFold-{version}"
     info = final_info(env_id, motions.reference_motions(env_id)["swing"], seed)
     assert info["is_success"], info["distance"]
     assert not info["sim_unstable"]

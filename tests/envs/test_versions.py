@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib
 from pathlib import Path
 
 import gymnasium as gym
@@ -10,7 +11,7 @@ import pytest
 
 from dynacloth.envs import LATEST_TASKS, TASK_NAMES, TASKS, task_entry
 from dynacloth.sim.config import WorldConfig
-from dynacloth.sim.versions import LATEST_VERSION, VERSIONS, physics_preset
+from dynacloth.sim.versions import LATEST_VERSION, VERSIONS, goal_includes_anchors, physics_preset
 
 V0_TRAJECTORIES = Path(__file__).parent / "data" / "v0_trajectories.npz"
 V0_IDS = {
@@ -43,8 +44,10 @@ def test_the_dataclass_defaults_are_the_latest_preset() -> None:
     assert physics_preset("v0") != physics_preset(LATEST_VERSION)
 
 
-def test_every_task_is_registered_in_every_version() -> None:
-    assert {(t.name, t.version) for t in TASKS} == {(n, v) for n in TASK_NAMES for v in VERSIONS}
+def test_every_task_is_registered_in_each_version_that_changed_it() -> None:
+    registered = {(t.name, t.version) for t in TASKS}
+    folding = {(n, v) for n in ("diagonal-fold", "sideways-fold") for v in VERSIONS}
+    assert registered == folding | {("place-on-table", "v0"), ("place-on-table", "v1")}
     for task in TASKS:
         env = gym.make(task.env_id).unwrapped
         assert env.version == task.version
@@ -52,11 +55,32 @@ def test_every_task_is_registered_in_every_version() -> None:
 
 
 def test_names_mean_the_latest_version_and_ids_their_own() -> None:
-    assert [t.version for t in LATEST_TASKS] == [LATEST_VERSION] * len(TASK_NAMES)
+    assert [t.name for t in LATEST_TASKS] == list(TASK_NAMES)
     assert task_entry("sideways-fold").env_id == f"dynacloth/SidewaysFold-{LATEST_VERSION}"
+    assert task_entry("place-on-table").env_id == "dynacloth/PlaceOnTable-v1"
     assert task_entry("dynacloth/SidewaysFold-v0").version == "v0"
     with pytest.raises(ValueError, match="unknown task"):
         task_entry("dynacloth/SidewaysFold-v9")
+
+
+def test_a_name_at_a_version_is_the_task_as_that_version_of_the_suite_had_it() -> None:
+    assert task_entry("sideways-fold", "v1").env_id == "dynacloth/SidewaysFold-v1"
+    assert task_entry("place-on-table", "v2").env_id == "dynacloth/PlaceOnTable-v1"
+    assert task_entry("place-on-table", "v0").env_id == "dynacloth/PlaceOnTable-v0"
+    with pytest.raises(ValueError, match="unknown environment version 'v9'"):
+        task_entry("sideways-fold", "v9")
+
+
+@pytest.mark.parametrize("task", LATEST_TASKS, ids=lambda t: t.name)
+def test_an_env_built_without_a_version_is_its_tasks_latest(task) -> None:
+    module, _, name = task.entry_point.partition(":")
+    env_class = getattr(importlib.import_module(module), name)
+    assert env_class.latest_version == task.version
+
+
+def test_v2_changed_the_success_of_the_folding_tasks_not_the_physics() -> None:
+    assert physics_preset("v2") == physics_preset("v1")
+    assert [goal_includes_anchors(v) for v in VERSIONS] == [False, False, True]
 
 
 def test_an_unknown_version_is_refused_by_name() -> None:

@@ -32,7 +32,7 @@ def test_the_grid_is_every_combination_with_one_folder_level_per_axis(tmp_path):
     assert names[-1] == "diagonal-fold/ddpg-demo-her/p8/hidden_units-32/actor_lr-1e-05/s2"
     last = specs[-1]
     assert last.run_dir == (tmp_path / "out" / "toy" / last.name).resolve()
-    assert (last.env_id, last.env_kwargs) == ("dynacloth/DiagonalFold-v1", {"observed_points": 8})
+    assert (last.env_id, last.env_kwargs) == ("dynacloth/DiagonalFold-v2", {"observed_points": 8})
     assert last.point == {
         "task": "diagonal-fold",
         "method": "ddpg-demo-her",
@@ -123,6 +123,7 @@ def test_scheduler_needs_come_from_the_config(tmp_path):
         ({"epochs": 2.5}, {}, r"epochs: must be int"),
         ({"max_hours_per_run": 0}, {}, r"max_hours_per_run: must be a positive number"),
         ({"name": "a/b"}, {}, r"name: must be letters, digits"),
+        ({"version": "v9"}, {}, r"version: must be one of \['v0', 'v1', 'v2'\], got 'v9'"),
         ({}, {"env_kwargs": {"observed_points": 4}}, r"observed_points has its own key"),
         ({}, {"demos": {"sideways-fold": "d.npz"}}, r"demos: \['sideways-fold'\] are not among tasks"),
         ({}, {"task_set.sideways-fold": {"polyak": 0.5}}, r"task_set: \['sideways-fold'\] are not among"),
@@ -141,6 +142,19 @@ def test_bad_sweep_files_are_refused_naming_the_file_and_the_key(tmp_path, keys,
     with pytest.raises(ValueError, match=message) as error:
         expand_sweep(load_sweep(path), tmp_path)
     assert str(path) in str(error.value)
+
+
+def test_a_version_pins_what_the_task_names_mean(tmp_path):
+    path = write_sweep(tmp_path, tasks=["sideways-fold", "place-on-table"], version="v1")
+    assert [spec.env_id for spec in expand_sweep(load_sweep(path), tmp_path)] == [
+        "dynacloth/SidewaysFold-v1",
+        "dynacloth/PlaceOnTable-v1",
+    ]
+    path = write_sweep(tmp_path, tasks=["sideways-fold", "place-on-table"], version="v2")
+    assert [spec.env_id for spec in expand_sweep(load_sweep(path), tmp_path)] == [
+        "dynacloth/SidewaysFold-v2",
+        "dynacloth/PlaceOnTable-v1",  # v2 did not change Placing
+    ]
 
 
 def test_unknown_task_names_are_refused_before_anything_runs(tmp_path):
@@ -165,17 +179,20 @@ def test_demo_paths_are_relative_to_the_sweep_file(tmp_path):
 
 
 @pytest.mark.parametrize(
-    ("file", "runs", "methods", "points"),
+    ("file", "runs", "methods", "points", "versions"),
     [
-        ("ablation.toml", 36, {"ddpg", "ddpg-her", "ddpg-demo", "ddpg-demo-her"}, {8}),
-        ("observation.toml", 18, {"ddpg-demo-her"}, {4, 12}),
-        ("smoke.toml", 2, {"ddpg-her", "ddpg-demo-her"}, {8}),
+        ("ablation.toml", 36, {"ddpg", "ddpg-her", "ddpg-demo", "ddpg-demo-her"}, {8}, {"v1"}),
+        ("observation.toml", 18, {"ddpg-demo-her"}, {4, 12}, {"v1"}),
+        ("ablation-v2.toml", 24, {"ddpg", "ddpg-her", "ddpg-demo", "ddpg-demo-her"}, {8}, {"v2"}),
+        ("observation-v2.toml", 12, {"ddpg-demo-her"}, {4, 12}, {"v2"}),
+        ("smoke.toml", 2, {"ddpg-her", "ddpg-demo-her"}, {8}, {"v2"}),
     ],
 )
-def test_the_shipped_studies_expand_as_described(tmp_path, file, runs, methods, points):
+def test_the_shipped_studies_expand_as_described(tmp_path, file, runs, methods, points, versions):
     sweep = load_sweep(EXPERIMENTS / file)
     specs = expand_sweep(sweep, tmp_path)
     assert len(specs) == runs
+    assert {spec.env_id.rsplit("-", 1)[1] for spec in specs} == versions
     assert {spec.config.method for spec in specs} == methods
     assert {spec.env_kwargs["observed_points"] for spec in specs} == points
     assert {spec.config.n_epochs for spec in specs} == ({1} if file == "smoke.toml" else {50})

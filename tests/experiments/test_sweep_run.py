@@ -246,6 +246,22 @@ def test_runs_finished_in_the_kept_folder_are_read_back_not_trained_again(tmp_pa
     assert more.calls == [("s0", 3), ("s1", 3)]
 
 
+def test_a_kept_run_of_another_env_version_is_not_taken_for_this_one(tmp_path, capsys):
+    # A study's folder can hold runs of an older version of its tasks (the same task names): a run is
+    # only ever read back for the env id it trained on.
+    path = write_sweep(tmp_path)
+    assert sweep_cli(path, tmp_path / "lost") == 0
+    lost = tmp_path / "lost" / "toy" / "dynacloth-test-PointReach-v0" / "ddpg-her" / "s0"
+    kept = tmp_path / "results" / "toy" / "dynacloth-test-PointReach-v0" / "ddpg-her" / "s0"
+    kept.mkdir(parents=True)
+    for name in ("progress.csv", "best_policy.pt"):
+        (kept / name).write_bytes((lost / name).read_bytes())
+    params = json.loads((lost / "params.json").read_text())
+    (kept / "params.json").write_text(json.dumps({**params, "env_id": "dynacloth-test/PointReach-v9"}))
+    assert sweep_cli(path, tmp_path / "out", "--kept", str(tmp_path / "results"), "--dry-run") == 0
+    assert "/ddpg-her/s0 | dynacloth-test/PointReach-v0 | {} | 1 | 0 | new |" in capsys.readouterr().out
+
+
 def test_kept_must_be_another_folder_than_out(tmp_path, capsys):
     path = write_sweep(tmp_path)
     assert sweep_cli(path, tmp_path, "--kept", str(tmp_path)) == 2

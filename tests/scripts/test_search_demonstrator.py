@@ -33,12 +33,12 @@ def test_a_search_of_one_candidate_scores_the_current_demonstrator(tmp_path) -> 
     out = tmp_path / "best.json"
     assert script.main([*ONE_CANDIDATE_ON_SEED_3, "--out", str(out)]) == 0
     best = json.loads(out.read_text())
-    _, defaults = script.reference_motion("dynacloth/DiagonalFold-v1")
+    _, defaults = script.reference_motion("dynacloth/DiagonalFold-v2")
     assert best["keywords"] == {name: defaults[name] for name in ("lift", "speed", "lower_speed")}
-    episodes = script.Episodes("dynacloth/DiagonalFold-v1", "v1", (3,), 0.1)
+    episodes = script.Episodes("dynacloth/DiagonalFold-v2", "v2", (3,), 0.1)
     assert (best["success"], best["worst_distance"]) == script.score(episodes, best["keywords"])
     assert best["success"] == 1.0 and best["worst_distance"] < 0.05  # the carry solves both episodes
-    assert best["env_id"] == "dynacloth/DiagonalFold-v1" and np.isclose(best["noise"], 0.1)
+    assert best["env_id"] == "dynacloth/DiagonalFold-v2" and np.isclose(best["noise"], 0.1)
 
 
 def test_fixed_keywords_reach_every_candidate_and_the_result(tmp_path) -> None:
@@ -47,8 +47,8 @@ def test_fixed_keywords_reach_every_candidate_and_the_result(tmp_path) -> None:
     assert script.main([*ONE_CANDIDATE_ON_SEED_3, "--fix", "grasp_at_start=false", "--out", str(out)]) == 0
     best = json.loads(out.read_text())
     assert best["fixed"] == {"grasp_at_start": False}
-    fixed = script.Episodes("dynacloth/DiagonalFold-v1", "v1", (3,), 0.1, (("grasp_at_start", False),))
-    plain = script.Episodes("dynacloth/DiagonalFold-v1", "v1", (3,), 0.1)
+    fixed = script.Episodes("dynacloth/DiagonalFold-v2", "v2", (3,), 0.1, (("grasp_at_start", False),))
+    plain = script.Episodes("dynacloth/DiagonalFold-v2", "v2", (3,), 0.1)
     assert (best["success"], best["worst_distance"]) == script.score(fixed, best["keywords"])
     assert script.score(fixed, best["keywords"]) != script.score(plain, best["keywords"])
 

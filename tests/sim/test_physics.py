@@ -89,11 +89,11 @@ def test_no_node_sinks_through_the_table_when_pressed() -> None:
 
 def test_fold_lies_on_top_of_the_cloth_with_self_collision() -> None:
     env = DiagonalFoldEnv()
-    obs, _ = env.reset(seed=0)
+    env.reset(seed=0)
     env.step(grip_action())
     for _ in range(20):
         env.step(grip_action((0.0, 0.0, 0.5)))
-    goal = obs["desired_goal"]
+    goal = env.goal[0]  # corner A's target
     for _ in range(60):
         gripper = env.world.gripper_positions()[0]
         target = goal + np.array([0.0, 0.0, 0.05])

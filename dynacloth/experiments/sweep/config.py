@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from dynacloth.agents.config import METHODS, DDPGConfig, parse_overrides
+from dynacloth.sim.versions import VERSIONS
 
 try:
     import tomllib
@@ -24,6 +25,7 @@ except ModuleNotFoundError:  # Python 3.10: the same parser, installed as the to
 SWEEP_KEYS: tuple[str, ...] = (
     "name",
     "tasks",
+    "version",
     "methods",
     "seeds",
     "observed_points",
@@ -54,6 +56,10 @@ class SweepConfig:
     """DDPGConfig methods, e.g. ``ddpg-her``."""
     seeds: tuple[int, ...]
     """Run seeds; each grid point is trained once per seed."""
+    version: str | None = None
+    """Environment version the task names mean: each task as it was in that version (its newest version
+    up to it; ``place-on-table`` at ``v2`` is ``PlaceOnTable-v1``). None: each task's latest. A study's
+    file names its version, so that a later version does not change what its runs train."""
     observed_points: tuple[int | None, ...] = (None,)
     """Values of the env's ``observed_points``; None: the env's default, and no ``p<k>`` folder level."""
     epochs: int = DDPGConfig.n_epochs
@@ -78,6 +84,8 @@ class SweepConfig:
     def __post_init__(self) -> None:
         if not SAFE_NAME.match(self.name):
             raise ValueError(f"name: must be letters, digits, '.', '_' or '-', got {self.name!r}")
+        if self.version is not None and self.version not in VERSIONS:
+            raise ValueError(f"version: must be one of {list(VERSIONS)}, got {self.version!r}")
         for key in ("tasks", "methods", "seeds", "observed_points"):
             values = getattr(self, key)
             if not values:
@@ -179,6 +187,7 @@ def sweep_from_table(table: dict[str, Any], default_name: str, base_dir: Path) -
     return SweepConfig(
         name=_typed(table, "name", str, default_name),
         tasks=tuple(_list(table, "tasks", str)),
+        version=_typed(table, "version", str, None),
         methods=tuple(_list(table, "methods", str)),
         seeds=tuple(_list(table, "seeds", int)),
         observed_points=tuple(_list(table, "observed_points", int, default=[None])),

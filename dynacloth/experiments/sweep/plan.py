@@ -102,7 +102,7 @@ def expand_sweep(
                 name=name,
                 run_dir=sweep_dir / name,
                 task=task,
-                env_id=resolve_env_id(task),
+                env_id=resolve_env_id(task, sweep.version),
                 env_kwargs=env_kwargs,
                 config=config,
                 demos=sweep.demos.get(task) if config.use_demos else None,

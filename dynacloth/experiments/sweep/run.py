@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import importlib
+import json
 import math
 import time
 import traceback
@@ -27,6 +28,7 @@ from dynacloth.experiments.sweep.status import (
     write_status,
 )
 from dynacloth.training.logger import PROGRESS_FILE, read_progress
+from dynacloth.training.run_info import PARAMS_FILE
 
 SUCCESS_COLUMN = "test/success_rate"
 
@@ -67,9 +69,19 @@ def is_finished(spec: RunSpec, status: RunStatus | None) -> bool:
     """A run is finished when its status file says so for at least n_epochs epochs, or, for a run
     directory without one (trained by ``dynacloth train``), when progress.csv has n_epochs rows."""
     n_epochs = spec.config.n_epochs
+    if _trained_env_id(spec.run_dir) not in (None, spec.env_id):
+        return False  # another task's or version's run: never taken for this one (resuming it refuses)
     if status is not None:
         return status.status == FINISHED and status.epochs >= n_epochs
     return len(progress_rows(spec.run_dir)) >= n_epochs and (spec.run_dir / PROGRESS_FILE).is_file()
+
+
+def _trained_env_id(run_dir: Path) -> str | None:
+    """The env id run_dir's params.json says it trained on; None without one."""
+    path = run_dir / PARAMS_FILE
+    if not path.is_file():
+        return None
+    return json.loads(path.read_text()).get("env_id")
 
 
 def register_modules(entries: tuple[str, ...]) -> None:
