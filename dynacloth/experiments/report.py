@@ -41,6 +41,42 @@ TASK_NAMES = {
 STATIC, DYNAMIC = ("dynacloth/DiagonalFold",), ("dynacloth/SidewaysFold", "dynacloth/PlaceOnTable")
 
 
+def _task_versions(runs: list[RunCurve]) -> dict[str, list[str]]:
+    """Each task's (id without version) versions among the runs, sorted."""
+    versions: dict[str, set[str]] = {}
+    for run in runs:
+        task, version = split_version(run.env_id)
+        versions.setdefault(task, set()).add(version)
+    return {task: sorted(found) for task, found in versions.items()}
+
+
+def _refuse_mixed_versions(runs: list[RunCurve]) -> None:
+    """ValueError if some task's runs are of several versions: a report compares each task's runs on one
+    version (tasks may differ: v2 changed the folding tasks only, so its study has PlaceOnTable-v1)."""
+    mixed = {task: found for task, found in _task_versions(runs).items() if len(found) > 1}
+    if mixed:
+        named = "; ".join(
+            f"{TASK_NAMES.get(task, task)}: {', '.join(found)}" for task, found in mixed.items()
+        )
+        raise ValueError(
+            f"the runs of a task are of several env versions ({named}): a report compares each task's "
+            "runs on one version; give the runs of each version a report of its own"
+        )
+
+
+def _measured_on(runs: list[RunCurve]) -> str:
+    """The sentence naming the versions the report's runs are of ("" without versioned runs)."""
+    versions = _task_versions(runs)
+    if not any(found[0] for found in versions.values()):
+        return ""
+    if len({found[0] for found in versions.values()}) == 1:
+        return f"Runs on the tasks' {next(iter(versions.values()))[0]}.\n\n"
+    order = list(TASK_NAMES)
+    tasks = sorted(versions, key=lambda task: (order.index(task) if task in order else len(order), task))
+    ids = [f"{TASK_NAMES.get(task, task)}-{versions[task][0]}" for task in tasks]
+    return f"Runs on {', '.join(ids)}.\n\n"
+
+
 def split_version(env_id: str) -> tuple[str, str]:
     """("dynacloth/SidewaysFold", "v1") for "dynacloth/SidewaysFold-v1"; (env_id, "") without a version."""
     match = re.fullmatch(r"(.+)-(v\d+)", env_id)
@@ -327,18 +363,12 @@ def write_report(
         else:
             seen = {run.run_dir.resolve() for run in all_runs}
             all_runs += [run for run in runs if run.run_dir.resolve() not in seen]
-            versions = sorted({split_version(run.env_id)[1] for run in all_runs})
-            if len(versions) > 1:
-                raise ValueError(
-                    f"the runs are of several env versions ({', '.join(versions)}): a report compares "
-                    "runs of one version; give the runs of each version a report of its own"
-                )
+            _refuse_mixed_versions(all_runs)
             figure = plot_groups(group_curves(runs, group_by=group_by), out / f"{name}.png", title=title)
             sections.append(f"## {title}\n\n![{title}]({figure.name})\n")
             scores = final_scores(runs, group_by)
         verdicts += method_claims(scores) if group_by == "method" else observation_claims(scores)
-    versions = sorted({split_version(run.env_id)[1] for run in all_runs})
-    measured_on = f"Runs on the tasks' {versions[0]}.\n\n" if versions and versions[0] else ""
+    measured_on = _measured_on(all_runs)
     sections.append("## The paper's claims against our runs\n\n" + measured_on + _verdict_table(verdicts))
     caveat = ""
     unfinished = [run for run in all_runs if not run.finished]

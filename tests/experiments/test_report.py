@@ -163,8 +163,16 @@ def test_runs_of_v1_are_judged_and_versions_are_not_mixed(tmp_path, capsys) -> N
     fake_run(tmp_path / "mixed" / "v0", SIDE, "ddpg-demo-her", 0, [0.0, 0.1, 0.2])
     fake_run(tmp_path / "mixed" / "v1", side_v1, "ddpg-demo-her", 1, [0.0, 0.1, 0.2])
     assert main(["report", "--ablation", str(tmp_path / "mixed"), "--out", str(tmp_path / "report2")]) != 0
-    assert "several env versions (v0, v1)" in capsys.readouterr().err
+    assert "the runs of a task are of several env versions (SidewaysFold: v0, v1)" in capsys.readouterr().err
     assert not (tmp_path / "report2" / "report.md").exists()
+
+
+def test_tasks_may_differ_in_version_as_a_suite_version_has_them(tmp_path) -> None:
+    # v2 changed the folding tasks only: its study has SidewaysFold-v2 runs beside PlaceOnTable-v1 ones.
+    fake_run(tmp_path / "runs" / "side", "dynacloth/SidewaysFold-v2", "ddpg-demo-her", 0, [0.2, 0.9])
+    fake_run(tmp_path / "runs" / "place", "dynacloth/PlaceOnTable-v1", "ddpg-demo-her", 0, [0.1, 0.8])
+    assert main(["report", "--ablation", str(tmp_path / "runs"), "--out", str(tmp_path / "report")]) == 0
+    assert "Runs on SidewaysFold-v2, PlaceOnTable-v1." in (tmp_path / "report" / "report.md").read_text()
 
 
 def test_recorded_evaluations_of_best_policies_are_reported_with_their_median(tmp_path) -> None:
