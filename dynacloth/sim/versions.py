@@ -52,7 +52,7 @@ _PRESETS: dict[str, WorldConfig] = {
             max_edge_strain=4.0,
         ),
     ),
-    # A light (0.15 kg/m^2) cloth with stiff edges (strain under 10 % in a swing) and air drag.
+    # The cotton-napkin cloth of the README's "The cloth world": 13.5 g (0.15 kg/m^2), 2 ms steps, air drag.
     "v1": WorldConfig(
         cloth=ClothConfig(
             side=0.3,
