@@ -16,4 +16,8 @@ EPOCHS=${DYNACLOTH_MAIN_EPOCHS:-10}
     --out "$RUN" --resume "$@"
 "$VENV/bin/dynacloth" plot "$RUN" --out runs/main --name learning_curve \
     --title "DiagonalFold-v2, DDPG + HER + demonstrations (paper configuration)"
-"$VENV/bin/dynacloth" evaluate "$RUN" --episodes 20 --video runs/main/diagonal-fold.mp4 --video-episodes 2
+# --no-progress, given for training, quiets the evaluation's progress bar too.
+QUIET=()
+for arg in "$@"; do [[ "$arg" == --no-progress ]] && QUIET=(--no-progress); done
+"$VENV/bin/dynacloth" evaluate "$RUN" --episodes 20 --video runs/main/diagonal-fold.mp4 --video-episodes 2 \
+    "${QUIET[@]}"
