@@ -13,10 +13,12 @@ from dynacloth.envs.registration import task_entry
 from dynacloth.experiments.curves import GROUP_FIELDS, group_curves, read_runs
 from dynacloth.experiments.table1 import (
     TASKS,
+    Cell,
     Table1Config,
     check_mergeable,
     markdown_table,
     merge_tables,
+    missing_cells,
     read_table1,
     run_table1,
     write_table1,
@@ -54,6 +56,13 @@ def add_table1_parser(subparsers: Any) -> argparse.ArgumentParser:
         action="store_true",
         help="keep the other cells of the table already in --out; replace only the cells played now",
     )
+    parser.add_argument(
+        "--resume",
+        action="store_true",
+        help="continue the table in --out (if any): keep its cells and play only those it lacks; every "
+        "cell is written to --out as soon as it is played, so an interrupted table loses at most the "
+        "cells in flight",
+    )
     parser.add_argument("--no-progress", action="store_true")
     parser.set_defaults(func=run_table1_command)
     return parser
@@ -81,13 +90,25 @@ def run_table1_command(args: argparse.Namespace) -> int:
         workers=args.workers,
         version=args.version,
     )
-    kept = read_table1(args.out) if args.update else None
+    resuming = args.resume and (args.out / "table1.json").exists()
+    kept = read_table1(args.out) if args.update or resuming else None
     if kept is not None:
         check_mergeable(kept[0], config)  # before playing, so a refused update costs nothing
+    played: list[Cell] = []
+
+    def table_so_far(cells: list[Cell]) -> tuple[Table1Config, list[Cell]]:
+        return merge_tables(kept, (config, cells)) if kept is not None else (config, cells)
+
+    def write_cell(cell: Cell) -> None:
+        played.append(cell)
+        write_table1(args.out, *table_so_far(played))
+
     start = time.perf_counter()
-    cells = run_table1(config, progress_bar=not args.no_progress)
-    if kept is not None:
-        config, cells = merge_tables(kept, (config, cells))
+    done = kept[1] if resuming and kept is not None else ()
+    if done and missing_cells(config, done) == 0:
+        print(f"{args.out / 'table1.json'} already holds every cell asked for; nothing to play")
+    cells = run_table1(config, progress_bar=not args.no_progress, done=done, on_cell=write_cell)
+    config, cells = table_so_far(cells)
     out = write_table1(args.out, config, cells)
     print(markdown_table(cells), end="")
     print(

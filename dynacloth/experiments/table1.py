@@ -9,7 +9,8 @@ from __future__ import annotations
 import json
 import os
 import time
-from concurrent.futures import ProcessPoolExecutor
+from collections.abc import Callable, Iterable
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -106,24 +107,49 @@ def play_cell(task: str, mode: str, repeat: int, config: Table1Config) -> Cell:
     return Cell(task, mode, repeat, successes, config.episodes, time.perf_counter() - start)
 
 
-def run_table1(config: Table1Config, progress_bar: bool = True) -> list[Cell]:
-    """Every cell of the table, in task, mode, repeat order."""
+def run_table1(
+    config: Table1Config,
+    progress_bar: bool = True,
+    done: Iterable[Cell] = (),
+    on_cell: Callable[[Cell], None] | None = None,
+) -> list[Cell]:
+    """Every cell of the table, in task, mode, repeat order.
+
+    Cells in ``done`` (from an interrupted table of the same config) are taken as they are and not played
+    again. ``on_cell`` is called with each cell as soon as it has been played, in the order they finish.
+    """
     jobs = [(t, m, r) for t in config.tasks for m in config.modes for r in range(config.repeats)]
-    bar = tqdm(total=len(jobs), desc="table 1 cells", unit="cell", disable=not progress_bar)
-    cells: dict[tuple[str, str, int], Cell] = {}
+    cells: dict[tuple[str, str, int], Cell] = {
+        (c.task, c.mode, c.repeat): c for c in done if (c.task, c.mode, c.repeat) in jobs
+    }
+    to_play = [job for job in jobs if job not in cells]
+    bar = tqdm(total=len(to_play), desc="table 1 cells", unit="cell", disable=not progress_bar)
+
+    def finished(cell: Cell) -> None:
+        cells[(cell.task, cell.mode, cell.repeat)] = cell
+        bar.set_postfix_str(f"{cell.task} {cell.mode}: {cell.successes}/{cell.episodes}")
+        bar.update()
+        if on_cell is not None:
+            on_cell(cell)
+
     if config.workers == 1:
-        for job in jobs:
-            cells[job] = play_cell(*job, config)
-            bar.set_postfix_str(f"{job[0]} {job[1]}: {cells[job].successes}/{config.episodes}")
-            bar.update()
+        for job in to_play:
+            finished(play_cell(*job, config))
     else:
         with ProcessPoolExecutor(max_workers=config.workers) as pool:
-            futures = {job: pool.submit(play_cell, *job, config) for job in jobs}
-            for job, future in futures.items():
-                cells[job] = future.result()
-                bar.update()
+            futures = [pool.submit(play_cell, *job, config) for job in to_play]
+            for future in as_completed(futures):
+                finished(future.result())
     bar.close()
     return [cells[job] for job in jobs]
+
+
+def missing_cells(config: Table1Config, cells: Iterable[Cell]) -> int:
+    """How many of the config's (task, mode, repeat) cells ``cells`` lacks."""
+    have = {(c.task, c.mode, c.repeat) for c in cells}
+    return sum(
+        (t, m, r) not in have for t in config.tasks for m in config.modes for r in range(config.repeats)
+    )
 
 
 def summarise(cells: list[Cell]) -> dict[str, dict[str, dict[str, float]]]:
@@ -217,12 +243,14 @@ def write_table1(out_dir: str | os.PathLike[str], config: Table1Config, cells: l
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     wall = sum(cell.seconds for cell in cells)
+    missing = missing_cells(config, cells)
     record = {
         "config": asdict(config),
         "cells": [asdict(cell) for cell in cells],
         "summary": summarise(cells),
         "paper": {mode: {t: list(v) for t, v in row.items()} for mode, row in PAPER_TABLE1.items()},
         "cell_seconds_total": wall,
+        "missing_cells": missing,
     }
     write_text_atomically(out / "table1.json", json.dumps(record, indent=2) + "\n")
     header = (
@@ -230,5 +258,12 @@ def write_table1(out_dir: str | os.PathLike[str], config: Table1Config, cells: l
         f"(mean ± std over repeats), action noise {config.action_noise}, environment version "
         f"{config.version}; {wall:.0f} s of episodes.\n\n"
     )
+    if missing:
+        expected = len(config.tasks) * len(config.modes) * config.repeats
+        header += (
+            f"Incomplete: {expected - missing} of {expected} cells played; a mean ± std here is over the "
+            "repeats played so far (`dynacloth table1 ... --resume` with the same options plays the "
+            "rest).\n\n"
+        )
     write_text_atomically(out / "table1.md", header + markdown_table(cells))
     return out

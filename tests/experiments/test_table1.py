@@ -109,3 +109,61 @@ def test_update_refuses_a_table_of_other_episodes_before_playing(tmp_path, capsy
     assert main([*argv, "--out", str(out), "--update"]) == 2
     assert "episodes=5" in capsys.readouterr().err
     assert (out / "table1.json").read_text() == before
+
+
+class _Interrupted(Exception):
+    pass
+
+
+def test_an_interrupted_table_keeps_its_cells_and_resume_plays_only_the_rest(tmp_path, monkeypatch) -> None:
+    import dynacloth.experiments.table1 as table1
+
+    out = tmp_path / "table1"
+    asked: list[tuple[str, str, int]] = []
+
+    def play(task, mode, repeat, config, fail_at=None):
+        asked.append((task, mode, repeat))
+        if (mode, repeat) == fail_at:
+            raise _Interrupted
+        return Cell(task, mode, repeat, repeat + 1, config.episodes, 1.0)
+
+    argv = ["table1", "--episodes", "4", "--repeats", "2", "--tasks", "diagonal-fold", "--no-progress"]
+    argv += ["--modes", "none", "speed", "--out", str(out), "--resume"]
+    monkeypatch.setattr(table1, "play_cell", lambda *job: play(*job, fail_at=("speed", 1)))
+    with pytest.raises(_Interrupted):
+        main(argv)
+    config, cells = read_table1(out)
+    assert [(c.mode, c.repeat) for c in cells] == [("none", 0), ("none", 1), ("speed", 0)]
+    assert "Incomplete: 3 of 4 cells played" in (out / "table1.md").read_text()
+
+    asked.clear()
+    monkeypatch.setattr(table1, "play_cell", lambda *job: play(*job))
+    assert main(argv) == 0
+    assert asked == [("diagonal-fold", "speed", 1)]
+    record = json.loads((out / "table1.json").read_text())
+    assert [(c["mode"], c["repeat"], c["successes"]) for c in record["cells"]] == [
+        ("none", 0, 1),
+        ("none", 1, 2),
+        ("speed", 0, 1),
+        ("speed", 1, 2),
+    ]
+    assert record["missing_cells"] == 0
+    assert "Incomplete" not in (out / "table1.md").read_text()
+
+
+def test_resume_refuses_a_table_of_other_episodes_before_playing(tmp_path, capsys) -> None:
+    out = tmp_path / "table1"
+    write_table1(out, Table1Config(episodes=5, repeats=1, modes=("none",)), [])
+    before = (out / "table1.json").read_text()
+    argv = ["table1", "--episodes", "1", "--repeats", "1", "--tasks", "diagonal-fold", "--no-progress"]
+    assert main([*argv, "--out", str(out), "--resume"]) == 2
+    assert "episodes=5" in capsys.readouterr().err
+    assert (out / "table1.json").read_text() == before
+
+
+def test_cells_played_side_by_side_are_written_in_table_order(tmp_path) -> None:
+    out = tmp_path / "table1"
+    argv = ["table1", "--episodes", "1", "--repeats", "2", "--tasks", "diagonal-fold", "--modes", "none"]
+    assert main([*argv, "--workers", "2", "--no-progress", "--out", str(out)]) == 0
+    _, cells = read_table1(out)
+    assert [(c.mode, c.repeat, c.episodes) for c in cells] == [("none", 0, 1), ("none", 1, 1)]
