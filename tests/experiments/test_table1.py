@@ -101,12 +101,13 @@ def test_update_keeps_the_other_tasks_cells(tmp_path) -> None:
     assert "sideways-fold" in (out / "table1.md").read_text()
 
 
-def test_update_refuses_a_table_of_other_episodes_before_playing(tmp_path, capsys) -> None:
+@pytest.mark.parametrize("flag", ["--update", "--resume"])
+def test_a_table_of_other_episodes_is_refused_before_playing(flag, tmp_path, capsys) -> None:
     out = tmp_path / "table1"
     write_table1(out, Table1Config(episodes=5, repeats=1, modes=("none",)), [])
     before = (out / "table1.json").read_text()
     argv = ["table1", "--episodes", "1", "--repeats", "1", "--tasks", "diagonal-fold", "--no-progress"]
-    assert main([*argv, "--out", str(out), "--update"]) == 2
+    assert main([*argv, "--out", str(out), flag]) == 2
     assert "episodes=5" in capsys.readouterr().err
     assert (out / "table1.json").read_text() == before
 
@@ -149,16 +150,6 @@ def test_an_interrupted_table_keeps_its_cells_and_resume_plays_only_the_rest(tmp
     ]
     assert record["missing_cells"] == 0
     assert "Incomplete" not in (out / "table1.md").read_text()
-
-
-def test_resume_refuses_a_table_of_other_episodes_before_playing(tmp_path, capsys) -> None:
-    out = tmp_path / "table1"
-    write_table1(out, Table1Config(episodes=5, repeats=1, modes=("none",)), [])
-    before = (out / "table1.json").read_text()
-    argv = ["table1", "--episodes", "1", "--repeats", "1", "--tasks", "diagonal-fold", "--no-progress"]
-    assert main([*argv, "--out", str(out), "--resume"]) == 2
-    assert "episodes=5" in capsys.readouterr().err
-    assert (out / "table1.json").read_text() == before
 
 
 def test_cells_played_side_by_side_are_written_in_table_order(tmp_path) -> None:
