@@ -118,7 +118,7 @@ def run_table1(
     Cells in ``done`` (from an interrupted table of the same config) are taken as they are and not played
     again. ``on_cell`` is called with each cell as soon as it has been played, in the order they finish.
     """
-    jobs = [(t, m, r) for t in config.tasks for m in config.modes for r in range(config.repeats)]
+    jobs = table_jobs(config)
     cells: dict[tuple[str, str, int], Cell] = {
         (c.task, c.mode, c.repeat): c for c in done if (c.task, c.mode, c.repeat) in jobs
     }
@@ -147,9 +147,12 @@ def run_table1(
 def missing_cells(config: Table1Config, cells: Iterable[Cell]) -> int:
     """How many of the config's (task, mode, repeat) cells ``cells`` lacks."""
     have = {(c.task, c.mode, c.repeat) for c in cells}
-    return sum(
-        (t, m, r) not in have for t in config.tasks for m in config.modes for r in range(config.repeats)
-    )
+    return sum(job not in have for job in table_jobs(config))
+
+
+def table_jobs(config: Table1Config) -> list[tuple[str, str, int]]:
+    """The config's (task, mode, repeat) cells, in task, mode, repeat order."""
+    return [(t, m, r) for t in config.tasks for m in config.modes for r in range(config.repeats)]
 
 
 def summarise(cells: list[Cell]) -> dict[str, dict[str, dict[str, float]]]:
