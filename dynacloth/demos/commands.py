@@ -26,7 +26,12 @@ def add_rollout_parser(subparsers: Any) -> argparse.ArgumentParser:
         default="sideways-fold",
         help="diagonal-fold, sideways-fold, place-on-table (latest version), or a Gymnasium id",
     )
-    parser.add_argument("--policy", choices=("swing", "quasi-static", "random"), default="swing")
+    parser.add_argument(
+        "--policy",
+        default="swing",
+        help="a reference motion of the task (swing, quasi-static; Sideways Folding also has tight-swing) "
+        "or random",
+    )
     parser.add_argument("--episodes", type=int, default=3)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--observed-points", type=int, default=8, choices=(4, 8, 12))
@@ -39,6 +44,8 @@ def run_rollout(args: argparse.Namespace) -> int:
     if args.episodes < 1:
         raise ValueError("--episodes: must be >= 1")
     task = task_entry(args.task)
+    if args.policy != "random":
+        motions.reference_motion(task.env_id, args.policy)  # refuses an unknown motion before playing
     render_mode = "rgb_array" if args.video else None
     env = gym.make(task.env_id, observed_points=args.observed_points, render_mode=render_mode)
     frames: list[np.ndarray] = []
@@ -72,7 +79,7 @@ def _play(
     """One episode: whether it succeeded, and how far the task's anchor points moved (None: it has none)."""
     env.reset(seed=seed)
     env.action_space.seed(seed)
-    motion = None if policy == "random" else motions.reference_motions(task)[policy]()
+    motion = None if policy == "random" else motions.reference_motion(task, policy)()
     if motion is not None:
         motion.reset(env.unwrapped)
     info: dict[str, Any] = {}

@@ -6,7 +6,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from dynacloth.demos.motions import ScriptedMotion, reference_motions
+from dynacloth.demos.motions import ScriptedMotion, reference_motion
 from dynacloth.demos.randomisation import MotionRandomisation, randomise
 
 MotionFactory = Callable[[np.random.Generator], ScriptedMotion]
@@ -14,18 +14,22 @@ MotionFactory = Callable[[np.random.Generator], ScriptedMotion]
 
 
 def scripted_demonstrator(
-    task: str, randomisation: MotionRandomisation | str = "none", max_speed: float = 2.0
+    task: str,
+    randomisation: MotionRandomisation | str = "none",
+    max_speed: float = 2.0,
+    motion: str = "swing",
 ) -> MotionFactory:
     """A factory of the task's demonstrator motions.
 
     ``task`` is a command-line name such as ``sideways-fold`` (the latest environment version) or a
     Gymnasium id such as ``dynacloth/SidewaysFold-v0`` (that version's demonstrator).
 
-    The demonstrator is the task's reference swing (the slow carry for the static Diagonal Folding), with
-    ``randomisation`` (a MotionRandomisation or just its mode name) applied afresh in every episode.
+    The demonstrator is the task's reference motion named ``motion`` (by default its swing, the slow carry
+    for the static Diagonal Folding), with ``randomisation`` (a MotionRandomisation or just its mode
+    name) applied afresh in every episode.
     """
     try:
-        reference = reference_motions(task)["swing"]
+        reference = reference_motion(task, motion)
     except ValueError as error:
         raise ValueError(f"no scripted demonstrator for task {task!r}: {error}") from None
     if isinstance(randomisation, str):

@@ -474,9 +474,29 @@ _V1_PLACE_SWING = {
 }
 """place_swing's parameters for the v1 cloth (a cross-entropy search, see the README)."""
 
+_V1_SIDEWAYS_TIGHT_SWING = {
+    "back": 0.021,
+    "lift": 0.0686,
+    "lift_steps": 18,
+    "peak": (0.0209, 0.2311, 0.1598),
+    "swing_steps": 25,
+    "lay_height": 0.0615,
+    "lay_steps": 35,
+    "goal_shift_gain": 0.281,
+    "inward": 0.028,
+    "track_gain": 50.0,
+}
+"""sideways_corner_swing's parameters searched with every glide correcting one step's noise on the next
+(track_gain 50 /s) on the v1 cloth: 0.64 of 100 noisy episodes, against 0.43 for v1's "swing"
+(results/demonstrators-v1-search/sideways-gain50.json holds the search and its evaluation)."""
+
 _V1_MOTIONS = {
     **_V0_MOTIONS,
-    "sideways-fold": {"swing": sideways_corner_swing, "quasi-static": sideways_quasi_static},
+    "sideways-fold": {
+        "swing": sideways_corner_swing,
+        "tight-swing": partial(sideways_corner_swing, **_V1_SIDEWAYS_TIGHT_SWING),
+        "quasi-static": sideways_quasi_static,
+    },
     "place-on-table": {"swing": partial(place_swing, **_V1_PLACE_SWING), "quasi-static": place_quasi_static},
 }
 
@@ -486,7 +506,9 @@ REFERENCE_MOTIONS: dict[str, dict[str, dict[str, Callable[[], ScriptedMotion]]]]
     "v2": _V1_MOTIONS,  # v2 changes the folding tasks' success, not the cloth the motions were tuned on
 }
 """Each environment version's reference motions, by task and policy name. The static task needs no
-swing: its "swing" is the ordinary carry, and its quasi-static one the same carry at 0.1 m/s."""
+swing: its "swing" is the ordinary carry, and its quasi-static one the same carry at 0.1 m/s. "swing" is
+the version's demonstrator; others (Sideways' "tight-swing" from v1) are alternatives to it that a
+command names explicitly."""
 
 
 def reference_motions(task: str) -> dict[str, Callable[[], ScriptedMotion]]:
@@ -495,3 +517,11 @@ def reference_motions(task: str) -> dict[str, Callable[[], ScriptedMotion]]:
 
     entry = task_entry(task)
     return REFERENCE_MOTIONS[entry.version][entry.name]
+
+
+def reference_motion(task: str, name: str) -> Callable[[], ScriptedMotion]:
+    """One of ``reference_motions(task)``; a ValueError names the task's motions if it has no ``name``."""
+    available = reference_motions(task)
+    if name not in available:
+        raise ValueError(f"{task} has no reference motion {name!r}; it has {', '.join(available)}")
+    return available[name]

@@ -50,6 +50,12 @@ def add_table1_parser(subparsers: Any) -> argparse.ArgumentParser:
     parser.add_argument(
         "--version", default=Table1Config.version, choices=VERSIONS, help="environment version to play"
     )
+    parser.add_argument(
+        "--motion",
+        default=Table1Config.motion,
+        help="the reference motion each demonstrator plays (default: swing, the version's demonstrator; "
+        "e.g. tight-swing for sideways-fold from v1 on)",
+    )
     parser.add_argument("--out", type=Path, default=Path("results/table1"))
     parser.add_argument(
         "--update",
@@ -89,6 +95,7 @@ def run_table1_command(args: argparse.Namespace) -> int:
         seed=args.seed,
         workers=args.workers,
         version=args.version,
+        motion=args.motion,
     )
     resuming = args.resume and (args.out / "table1.json").exists()
     kept = read_table1(args.out) if args.update or resuming else None

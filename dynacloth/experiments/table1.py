@@ -54,6 +54,9 @@ class Table1Config:
     """Processes playing cells side by side."""
     version: str = LATEST_VERSION
     """Environment version whose tasks and demonstrators are played (``v0`` for the first release)."""
+    motion: str = "swing"
+    """The reference motion each task's demonstrator plays (``swing``: the version's demonstrator; see
+    ``dynacloth.demos.motions.REFERENCE_MOTIONS`` for the others). Every task in ``tasks`` must have it."""
 
     def __post_init__(self) -> None:
         for name in ("episodes", "repeats", "workers"):
@@ -69,6 +72,14 @@ class Table1Config:
             raise ValueError(f"version: must be one of {list(VERSIONS)}, got {self.version!r}")
         if not self.action_noise >= 0.0:
             raise ValueError(f"action_noise: must be >= 0, got {self.action_noise}")
+        from dynacloth.demos.motions import reference_motion
+        from dynacloth.envs import task_entry
+
+        for task in self.tasks:
+            try:
+                reference_motion(task_entry(task, version=self.version).env_id, self.motion)
+            except ValueError as error:
+                raise ValueError(f"motion: {error}") from None
 
 
 @dataclass(frozen=True)
@@ -93,7 +104,9 @@ def play_cell(task: str, mode: str, repeat: int, config: Table1Config) -> Cell:
     start = time.perf_counter()
     env_id = task_entry(task, version=config.version).env_id
     env = gym.make(env_id)
-    demonstrator = scripted_demonstrator(env_id, mode, max_speed=env.unwrapped.world_config.gripper.max_speed)
+    demonstrator = scripted_demonstrator(
+        env_id, mode, max_speed=env.unwrapped.world_config.gripper.max_speed, motion=config.motion
+    )
     batch, _ = record_episodes(
         env,
         demonstrator,
@@ -206,7 +219,7 @@ def read_table1(out_dir: str | os.PathLike[str]) -> tuple[Table1Config, list[Cel
 
 def check_mergeable(kept: Table1Config, played: Table1Config) -> None:
     """Raise ValueError unless cells played with ``played`` may replace cells of a ``kept`` table."""
-    for name in ("episodes", "repeats", "action_noise", "seed", "version"):
+    for name in ("episodes", "repeats", "action_noise", "seed", "version", "motion"):
         if getattr(kept, name) != getattr(played, name):
             raise ValueError(
                 f"cannot update a table with {name}={getattr(kept, name)!r} by cells played with "
@@ -220,8 +233,8 @@ def merge_tables(
     """``kept``'s cells with every (task, mode, repeat) that ``played`` measured replaced by its cell.
 
     For re-measuring one task's column (say, after its demonstrator changed) without replaying the
-    others. Both tables must have the same episodes, repeats, noise and seed, so every cell of the
-    result measures the same thing.
+    others. Both tables must have the same episodes, repeats, noise, seed, version and motion, so every
+    cell of the result measures the same thing.
     """
     (old, old_cells), (new, new_cells) = kept, played
     check_mergeable(old, new)
@@ -237,6 +250,7 @@ def merge_tables(
         seed=new.seed,
         workers=new.workers,
         version=new.version,
+        motion=new.motion,
     )
     return config, [cells[key] for key in order]
 
@@ -256,10 +270,11 @@ def write_table1(out_dir: str | os.PathLike[str], config: Table1Config, cells: l
         "missing_cells": missing,
     }
     write_text_atomically(out / "table1.json", json.dumps(record, indent=2) + "\n")
+    motion = "" if config.motion == "swing" else f", demonstrator motion {config.motion}"
     header = (
         f"Scripted demonstrators: success over {config.repeats} x {config.episodes} episodes "
         f"(mean ± std over repeats), action noise {config.action_noise}, environment version "
-        f"{config.version}; {wall:.0f} s of episodes.\n\n"
+        f"{config.version}{motion}; {wall:.0f} s of episodes.\n\n"
     )
     if missing:
         expected = len(config.tasks) * len(config.modes) * config.repeats

@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import json
+from pathlib import Path
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -149,10 +152,31 @@ def test_unknown_task_is_refused() -> None:
 def test_demonstrators_succeed_without_randomisation(env_id: str, seed: int) -> None:
     # v0's Sideways demonstrator succeeds in about a quarter of the episodes (the fling is chaotic);
     # tests/envs/test_dynamic.py checks that some of seeds 0-9 are solved.
+    _assert_demonstrator_succeeds(env_id, seed, "swing")
+
+
+def test_the_tight_sideways_swing_succeeds_without_randomisation() -> None:
+    _assert_demonstrator_succeeds("dynacloth/SidewaysFold-v2", 4, "tight-swing")
+
+
+def test_the_tight_sideways_swing_is_the_searched_one() -> None:
+    # The named motion's keywords are the search's best, which its evaluation (0.64 with noise) measured.
+    search = Path(__file__).parents[2] / "results/demonstrators-v1-search/sideways-gain50.json"
+    record = json.loads(search.read_text())
+    keywords = {k: tuple(v) if isinstance(v, list) else v for k, v in record["keywords"].items()}
+    assert motions.reference_motion("sideways-fold", "tight-swing").keywords == keywords
+
+
+def test_an_unknown_motion_is_refused_with_the_tasks_motions() -> None:
+    with pytest.raises(ValueError, match="diagonal-fold has no reference motion 'tight-swing'; it has swing"):
+        scripted_demonstrator("diagonal-fold", motion="tight-swing")
+
+
+def _assert_demonstrator_succeeds(env_id: str, seed: int, motion_name: str) -> None:
     task = task_entry(env_id).name
     env = gym.make(env_id).unwrapped
     env.reset(seed=seed)
-    motion = scripted_demonstrator(env_id, "none")(np.random.default_rng(seed))
+    motion = scripted_demonstrator(env_id, "none", motion=motion_name)(np.random.default_rng(seed))
     motion.reset(env)
     info: dict = {}
     grasped = []

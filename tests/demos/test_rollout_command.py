@@ -29,3 +29,5 @@ def test_rollout_bad_arguments_give_a_clear_error(capsys) -> None:
     assert "unknown task 'napkin'" in capsys.readouterr().err
     assert main(["rollout", "--task", "diagonal-fold", "--episodes", "0"]) == 2
     assert "--episodes" in capsys.readouterr().err
+    assert main(["rollout", "--task", "diagonal-fold", "--policy", "fling", "--episodes", "1"]) == 2
+    assert "no reference motion 'fling'; it has swing, quasi-static" in capsys.readouterr().err

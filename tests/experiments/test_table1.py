@@ -68,7 +68,13 @@ def test_a_task_played_in_some_modes_only_is_marked_in_the_others() -> None:
 
 @pytest.mark.parametrize(
     ("kwargs", "message"),
-    [({"episodes": 0}, "episodes"), ({"modes": ("fast",)}, "modes"), ({"tasks": ("x",)}, "tasks")],
+    [
+        ({"episodes": 0}, "episodes"),
+        ({"modes": ("fast",)}, "modes"),
+        ({"tasks": ("x",)}, "tasks"),
+        ({"motion": "tight-swing"}, "motion: dynacloth/DiagonalFold-v2 has no reference motion"),
+        ({"motion": "tight-swing", "tasks": ("sideways-fold",), "version": "v0"}, "SidewaysFold-v0 has no"),
+    ],
 )
 def test_bad_table1_config_is_refused(kwargs, message) -> None:
     with pytest.raises(ValueError, match=message):
@@ -110,6 +116,31 @@ def test_a_table_of_other_episodes_is_refused_before_playing(flag, tmp_path, cap
     assert main([*argv, "--out", str(out), flag]) == 2
     assert "episodes=5" in capsys.readouterr().err
     assert (out / "table1.json").read_text() == before
+
+
+def test_a_table_of_another_motion_is_refused_and_says_which_motion(tmp_path, capsys) -> None:
+    out = tmp_path / "table1"
+    tight = Table1Config(
+        episodes=1,
+        repeats=1,
+        tasks=("sideways-fold",),
+        modes=("none",),
+        motion="tight-swing",
+    )
+    write_table1(out, tight, [Cell("sideways-fold", "none", 0, 1, 1, 3.0)])
+    assert "v2, demonstrator motion tight-swing;" in (out / "table1.md").read_text()
+    argv = ["table1", "--episodes", "1", "--repeats", "1", "--tasks", "sideways-fold", "--modes", "none"]
+    assert main([*argv, "--out", str(out), "--resume", "--no-progress"]) == 2
+    assert "motion='tight-swing'" in capsys.readouterr().err
+
+
+def test_a_table_written_before_motions_were_named_reads_as_the_swing(tmp_path) -> None:
+    out = tmp_path / "table1"
+    write_table1(out, Table1Config(episodes=1, repeats=1, tasks=("sideways-fold",), modes=("none",)), [])
+    record = json.loads((out / "table1.json").read_text())
+    del record["config"]["motion"]
+    (out / "table1.json").write_text(json.dumps(record))
+    assert read_table1(out)[0].motion == "swing"
 
 
 class _Interrupted(Exception):
