@@ -5,9 +5,10 @@ needs is its params.json, progress.csv, best policy and recorded evaluations. Th
 last_policy.pt with --last) for every run folder under SOURCE, keeping the folder layout relative to
 SOURCE, so that `dynacloth evaluate`, `plot`, `aggregate` and `report` work on DEST from a fresh clone.
 
-    python scripts/keep_runs.py runs/speed results/diagonal-fold-v1 [--last]
+    python scripts/keep_runs.py runs/speed results/diagonal-fold-v1 [--last] [--finished]
 
-Only runs that have finished an epoch (they hold progress.csv and best_policy.pt) are copied; each
+Only runs that have finished an epoch (they hold progress.csv and best_policy.pt) are copied, and with
+--finished only those that have all their planned epochs (n_epochs, as of their latest resume); each
 file is written through a temporary name, so an interrupted copy leaves no half-written file. A copy of
 another run at the same place (params.json says it started at another time) loses the files this run
 does not hold, so it never keeps that run's evaluations; a copy of the same run keeps the evaluations
@@ -17,10 +18,13 @@ made on the copy.
 from __future__ import annotations
 
 import argparse
+import csv
 import json
 import os
 import shutil
 from pathlib import Path
+
+from dynacloth.training.run_info import current_config
 
 KEPT = ("params.json", "progress.csv", "best_policy.pt", "evaluations.json")
 """What is copied of a run, where it has it (evaluations.json: `dynacloth evaluate --save`)."""
@@ -31,8 +35,12 @@ def run_folders(source: Path) -> list[Path]:
     return sorted(path.parent for path in source.rglob("params.json"))
 
 
-def keep(run: Path, source: Path, dest: Path, names: tuple[str, ...]) -> Path | None:
+def keep(
+    run: Path, source: Path, dest: Path, names: tuple[str, ...], finished_only: bool = False
+) -> Path | None:
     if not all((run / name).is_file() for name in ("progress.csv", "best_policy.pt")):
+        return None
+    if finished_only and not finished(run):
         return None
     target = dest / run.relative_to(source)
     target.mkdir(parents=True, exist_ok=True)
@@ -45,6 +53,14 @@ def keep(run: Path, source: Path, dest: Path, names: tuple[str, ...]) -> Path | 
         elif another_run:
             (target / name).unlink(missing_ok=True)
     return target
+
+
+def finished(run: Path) -> bool:
+    """Whether the run's progress.csv holds every epoch it is meant to reach."""
+    planned = current_config(json.loads((run / "params.json").read_text())).get("n_epochs")
+    with open(run / "progress.csv", newline="") as file:
+        epochs = sum(1 for _ in csv.DictReader(file))
+    return planned is not None and epochs >= planned
 
 
 def started(run: Path) -> str | None:
@@ -60,6 +76,9 @@ def main() -> None:
     parser.add_argument("source", type=Path)
     parser.add_argument("dest", type=Path)
     parser.add_argument("--last", action="store_true", help="also copy last_policy.pt")
+    parser.add_argument(
+        "--finished", action="store_true", help="copy only runs that have all their planned epochs"
+    )
     args = parser.parse_args()
     if not args.source.is_dir():
         raise SystemExit(f"keep_runs: no such folder: {args.source}")
@@ -68,8 +87,9 @@ def main() -> None:
     if not runs:
         raise SystemExit(f"keep_runs: no run folders (with params.json) under {args.source}")
     for run in runs:
-        target = keep(run, args.source, args.dest, names)
-        print(f"{run} -> {target}" if target else f"{run}: skipped (no finished epoch)")
+        target = keep(run, args.source, args.dest, names, finished_only=args.finished)
+        why = "not all its planned epochs" if args.finished else "no finished epoch"
+        print(f"{run} -> {target}" if target else f"{run}: skipped ({why})")
 
 
 if __name__ == "__main__":

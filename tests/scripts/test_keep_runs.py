@@ -61,3 +61,23 @@ def test_a_missing_source_is_a_clear_error(tmp_path):
         [sys.executable, str(SCRIPT), str(tmp_path / "nope"), str(tmp_path)], capture_output=True, text=True
     )
     assert done.returncode != 0 and "no such folder" in done.stderr
+
+
+def test_finished_keeps_only_runs_with_all_their_planned_epochs(tmp_path):
+    runs = tmp_path / "runs"
+    for name in ("done", "cut"):
+        train(register_toy_env(), tiny_config(n_epochs=1), runs / name, progress_bar=False)
+    params = json.loads((runs / "cut" / "params.json").read_text())
+    params["config"]["n_epochs"] = 2  # as if it had been stopped after its first of two epochs
+    (runs / "cut" / "params.json").write_text(json.dumps(params))
+
+    done = subprocess.run(
+        [sys.executable, str(SCRIPT), str(runs), str(tmp_path / "results"), "--finished"],
+        capture_output=True,
+        text=True,
+    )
+
+    assert done.returncode == 0, done.stderr
+    assert "cut: skipped (not all its planned epochs)" in done.stdout
+    assert (tmp_path / "results" / "done" / "progress.csv").is_file()
+    assert not (tmp_path / "results" / "cut").exists()
