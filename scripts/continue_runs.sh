@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Train the study runs that the README's figures still need, one at a time, in the order of
 # docs/results-v2.md ("The plan for the remaining runs"), and copy each finished one's small files
-# into results/sweeps (commit them). Every step skips finished runs (here or under results/sweeps)
+# (with its last policy) into results/sweeps (commit them). Every step skips finished runs (here or under results/sweeps)
 # and resumes unfinished ones from their checkpoints, so running this again continues where a killed
 # one stopped.
 #
@@ -22,7 +22,7 @@ step() {  # step SWEEP_FILE [--only FIELD=VALUE ...]
   "$dynacloth" sweep "$file" --engine local --out runs/sweeps --kept results/sweeps --no-progress "$@" \
     "${extra[@]}"
   if [[ " ${extra[*]} " != *" --dry-run "* && -d runs/sweeps/$name ]]; then
-    "$python" scripts/keep_runs.py "runs/sweeps/$name" "results/sweeps/$name" --finished
+    "$python" scripts/keep_runs.py "runs/sweeps/$name" "results/sweeps/$name" --finished --last
   fi
 }
 
