@@ -1,9 +1,9 @@
 #!/usr/bin/env bash
 # Train the study runs that the README's figures still need, one at a time, in the order of
 # docs/results-v2.md ("The plan for the remaining runs"), and copy each finished one's small files
-# (with its last policy) into results/sweeps (commit them). Every step skips finished runs (here or under results/sweeps)
-# and resumes unfinished ones from their checkpoints, so running this again continues where a killed
-# one stopped.
+# (with its last policy) into results/sweeps (commit them). Every step skips finished runs (here or
+# under results/sweeps) and resumes unfinished ones from their checkpoints, so running this again
+# continues where a killed one stopped.
 #
 #   bash scripts/continue_runs.sh            # everything, in order
 #   bash scripts/continue_runs.sh --dry-run  # each step's runs and their state; trains nothing
