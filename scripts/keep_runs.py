@@ -8,7 +8,7 @@ SOURCE, so that `dynacloth evaluate`, `plot`, `aggregate` and `report` work on D
     python scripts/keep_runs.py runs/speed results/diagonal-fold-v1 [--last] [--finished]
 
 Only runs that have finished an epoch (they hold progress.csv and best_policy.pt) are copied, and with
---finished only those that have all their planned epochs (n_epochs, as of their latest resume); each
+--finished only those that have all their planned epochs (as `dynacloth report` counts them); each
 file is written through a temporary name, so an interrupted copy leaves no half-written file. A copy of
 another run at the same place (params.json says it started at another time) loses the files this run
 does not hold, so it never keeps that run's evaluations; a copy of the same run keeps the evaluations
@@ -18,13 +18,12 @@ made on the copy.
 from __future__ import annotations
 
 import argparse
-import csv
 import json
 import os
 import shutil
 from pathlib import Path
 
-from dynacloth.training.run_info import current_config
+from dynacloth.experiments.curves import read_run
 
 KEPT = ("params.json", "progress.csv", "best_policy.pt", "evaluations.json")
 """What is copied of a run, where it has it (evaluations.json: `dynacloth evaluate --save`)."""
@@ -40,7 +39,7 @@ def keep(
 ) -> Path | None:
     if not all((run / name).is_file() for name in ("progress.csv", "best_policy.pt")):
         return None
-    if finished_only and not finished(run):
+    if finished_only and not read_run(run).finished:
         return None
     target = dest / run.relative_to(source)
     target.mkdir(parents=True, exist_ok=True)
@@ -53,14 +52,6 @@ def keep(
         elif another_run:
             (target / name).unlink(missing_ok=True)
     return target
-
-
-def finished(run: Path) -> bool:
-    """Whether the run's progress.csv holds every epoch it is meant to reach."""
-    planned = current_config(json.loads((run / "params.json").read_text())).get("n_epochs")
-    with open(run / "progress.csv", newline="") as file:
-        epochs = sum(1 for _ in csv.DictReader(file))
-    return planned is not None and epochs >= planned
 
 
 def started(run: Path) -> str | None:
