@@ -18,12 +18,12 @@ def _optional_hooks() -> list[ParserHook]:
     """Sub-commands whose dependencies (e.g. torch) may be missing; absent ones are left out."""
     hooks: list[ParserHook] = []
     try:
-        from dynacloth.training.commands import add_evaluate_parser, add_train_parser
+        from dynacloth.training.commands import add_evaluate_parser, add_select_parser, add_train_parser
     except ModuleNotFoundError as error:
         if error.name not in ("torch", "tensorboard"):
             raise
         return hooks
-    hooks += [add_train_parser, add_evaluate_parser]
+    hooks += [add_train_parser, add_evaluate_parser, add_select_parser]
     return hooks
 
 

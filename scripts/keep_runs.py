@@ -1,9 +1,10 @@
 """Copy the small files of finished training runs into a folder that is committed (results/).
 
 A run folder holds checkpoints and TensorBoard logs that are large and machine-bound; what a figure
-needs is its params.json, progress.csv, best policy and recorded evaluations. This copies those (and
-last_policy.pt with --last) for every run folder under SOURCE, keeping the folder layout relative to
-SOURCE, so that `dynacloth evaluate`, `plot`, `aggregate` and `report` work on DEST from a fresh clone.
+needs is its params.json, progress.csv, best policy and recorded evaluations, and the policy that
+`dynacloth select` chose with its record. This copies those (and last_policy.pt with --last) for every
+run folder under SOURCE, keeping the folder layout relative to SOURCE, so that `dynacloth evaluate`,
+`plot`, `aggregate` and `report` work on DEST from a fresh clone.
 
     python scripts/keep_runs.py runs/speed results/diagonal-fold-v1 [--last] [--finished]
 
@@ -25,8 +26,16 @@ from pathlib import Path
 
 from dynacloth.experiments.curves import read_run
 
-KEPT = ("params.json", "progress.csv", "best_policy.pt", "evaluations.json")
-"""What is copied of a run, where it has it (evaluations.json: `dynacloth evaluate --save`)."""
+KEPT = (
+    "params.json",
+    "progress.csv",
+    "best_policy.pt",
+    "evaluations.json",
+    "selected_policy.pt",
+    "selection.json",
+)
+"""What is copied of a run, where it has it (evaluations.json: `dynacloth evaluate --save`;
+selected_policy.pt and selection.json: `dynacloth select`)."""
 
 
 def run_folders(source: Path) -> list[Path]:

@@ -21,7 +21,7 @@ import numpy as np
 
 from dynacloth.experiments.curves import RunCurve, group_curves, read_runs
 from dynacloth.experiments.files import write_text_atomically
-from dynacloth.training.evaluation_log import anchor_drift_evaluation, best_policy_evaluation
+from dynacloth.training.evaluation_log import anchor_drift_evaluation, policy_evaluation
 
 LAST_EPOCHS = 3
 SOLVED = 0.8
@@ -280,18 +280,20 @@ def _compute_table(runs: list[RunCurve]) -> str:
     return "\n".join(lines) + f"\n\n{total}.\n"
 
 
-def _evaluation_table(runs: list[RunCurve]) -> str | None:
-    """The best policies' recorded evaluations on fresh episodes (``dynacloth evaluate --save``), a
-    row per run and the median over the seeds of each task, method and observation size; None when no
-    run has one."""
+def _evaluation_table(runs: list[RunCurve], policy: str = "best_policy.pt") -> str | None:
+    """The recorded evaluations of the runs' best policies (or of the policy file named `policy`) on
+    fresh episodes (``dynacloth evaluate --save``), a row per run and the median over the seeds of each
+    task, method and observation size; None when no run has one."""
+    which = policy.removesuffix("_policy.pt")
     lines = [
-        "| run | task | method | points | seed | best policy's epoch | success on fresh episodes (95 % CI) "
+        f"| run | task | method | points | seed | {which} policy's epoch "
+        "| success on fresh episodes (95 % CI) "
         "| anchor points moved (median); successes that moved them beyond the goal threshold |",
         "|---|---|---|---|---|---|---|---|",
     ]
     groups: dict[tuple[str, str, str], list[float]] = {}
     for run in runs:
-        entry = best_policy_evaluation(run.run_dir)
+        entry = policy_evaluation(run.run_dir, policy)
         if entry is None:
             continue
         task = TASK_NAMES.get(split_version(run.env_id)[0], run.env_id)
@@ -299,7 +301,7 @@ def _evaluation_table(runs: list[RunCurve]) -> str | None:
         lines.append(
             f"| `{run.run_dir}` | {task} | {run.method} | {points} | {run.seed} | {entry['policy_epoch']} | "
             f"{entry['success_rate']:.2f} ({entry['ci_low']:.2f}-{entry['ci_high']:.2f}) on "
-            f"{entry['episodes']}, seed {entry['seed']} | {_anchor_cell(run.run_dir)} |"
+            f"{entry['episodes']}, seed {entry['seed']} | {_anchor_cell(run.run_dir, policy)} |"
         )
         groups.setdefault((task, run.method, points), []).append(entry["success_rate"])
     if not groups:
@@ -312,8 +314,8 @@ def _evaluation_table(runs: list[RunCurve]) -> str | None:
     return "\n".join(lines) + "\n\nMedian over seeds: " + "; ".join(medians) + ".\n"
 
 
-def _anchor_cell(run_dir: Path) -> str:
-    entry = anchor_drift_evaluation(run_dir)
+def _anchor_cell(run_dir: Path, policy: str) -> str:
+    entry = anchor_drift_evaluation(run_dir, policy)
     if entry is None:
         return "-"
     solved = round(entry["success_rate"] * entry["episodes"])
@@ -390,6 +392,14 @@ def write_report(
             "The anchor points are the cloth points the task's fold leaves where they were (none on "
             "Placing); a success that moved them beyond the goal threshold reached the goals by moving "
             "the whole cloth, not by folding it.\n\n" + evaluations
+        )
+    selected = _evaluation_table(all_runs, policy="selected_policy.pt")
+    if selected is not None:
+        sections.append(
+            "## Selected policies on fresh episodes\n\n"
+            "Each run's policy chosen by `dynacloth select` (its last epoch and its epochs of highest test "
+            "success, played on validation episodes that no evaluation plays), evaluated as above.\n\n"
+            + selected
         )
     if all_runs:
         sections.append("## Compute\n\n" + _compute_table(all_runs))

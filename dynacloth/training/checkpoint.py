@@ -16,6 +16,10 @@ from dynacloth.replay.buffer import EpisodeReplayBuffer
 CHECKPOINT_FILE = "checkpoint.pt"
 BEST_POLICY_FILE = "best_policy.pt"
 LAST_POLICY_FILE = "last_policy.pt"
+SELECTED_POLICY_FILE = "selected_policy.pt"
+"""The policy select_policy() chose among a run's epochs on validation episodes."""
+EPOCH_POLICIES_DIR = "policies"
+"""Every tested epoch's policy, as epoch_0007.pt: the candidates select_policy() chooses from."""
 FORMAT_VERSION = 1
 
 
@@ -107,6 +111,11 @@ def save_policy(path: Path, agent: DDPGAgent, epoch: int, test_success_rate: flo
         },
         path,
     )
+
+
+def epoch_policy_path(run_dir: Path, epoch: int) -> Path:
+    """Where epoch `epoch`'s policy is kept (run_dir/policies/epoch_0007.pt)."""
+    return run_dir / EPOCH_POLICIES_DIR / f"epoch_{epoch:04d}.pt"
 
 
 def load_policy(path: Path, device: str = "cpu") -> tuple[DDPGAgent, dict[str, Any]]:

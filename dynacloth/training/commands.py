@@ -1,4 +1,4 @@
-"""The ``train`` and ``evaluate`` sub-commands, added to the CLI's argparse subparsers.
+"""The ``train``, ``evaluate`` and ``select`` sub-commands, added to the CLI's argparse subparsers.
 
 Each parser sets ``func``: a handler taking the parsed namespace and returning an exit code.
 """
@@ -88,7 +88,12 @@ def add_evaluate_parser(subparsers: Any) -> argparse.ArgumentParser:
         default=2,
         help="render every N-th step of the video (default 2; the video always plays in real time)",
     )
-    parser.add_argument("--policy", choices=("best", "last"), default="best")
+    parser.add_argument(
+        "--policy",
+        choices=("best", "last", "selected"),
+        default="best",
+        help="best: the epoch of highest test success (default); last; selected: `dynacloth select`'s choice",
+    )
     parser.add_argument("--seed", type=int, default=None, help="evaluation seed (default: the run's)")
     parser.add_argument(
         "--envs", type=int, default=2, help="episodes played side by side, one thread each (default 2)"
@@ -108,6 +113,33 @@ def add_evaluate_parser(subparsers: Any) -> argparse.ArgumentParser:
     )
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     parser.set_defaults(func=run_evaluate)
+    return parser
+
+
+def add_select_parser(subparsers: Any) -> argparse.ArgumentParser:
+    from dynacloth.training.select import DEFAULT_CANDIDATES, DEFAULT_EPISODES
+
+    parser = subparsers.add_parser(
+        "select",
+        help="choose a run's policy on validation episodes",
+        description="Play a run's last epoch and its epochs of highest test success on validation "
+        "episodes (a seed stream evaluate never plays), and keep the best as selected_policy.pt; then "
+        "`dynacloth evaluate RUN --policy selected` measures it on fresh episodes.",
+    )
+    parser.add_argument("run_dirs", type=Path, nargs="+", metavar="run_dir")
+    parser.add_argument(
+        "--candidates",
+        type=int,
+        default=DEFAULT_CANDIDATES,
+        help=f"epochs played: the last and the others of highest test success (default {DEFAULT_CANDIDATES})",
+    )
+    parser.add_argument(
+        "--episodes", type=int, default=DEFAULT_EPISODES, help=f"per candidate (default {DEFAULT_EPISODES})"
+    )
+    parser.add_argument("--seed", type=int, default=None, help="validation seed (default: the run's)")
+    parser.add_argument("--envs", type=int, default=2, help="episodes played side by side (default 2)")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    parser.set_defaults(func=run_select)
     return parser
 
 
@@ -258,4 +290,31 @@ def run_evaluate(args: argparse.Namespace) -> int:
         print(f"recorded in {saved}")
     if result.video_path is not None:
         print(f"video: {result.video_path}")
+    return 0
+
+
+def run_select(args: argparse.Namespace) -> int:
+    from dynacloth.training.select import select_policy
+
+    for run_dir in args.run_dirs:
+        try:
+            selection = select_policy(
+                run_dir,
+                count=args.candidates,
+                episodes=args.episodes,
+                seed=args.seed,
+                n_envs=args.envs,
+                progress=not args.no_progress,
+            )
+        except (ValueError, FileNotFoundError) as error:
+            print(f"dynacloth select: error: {error}", file=sys.stderr)
+            return 2
+        print(f"{run_dir}:")
+        for entry in selection.scores:
+            mark = "  <- selected" if entry["epoch"] == selection.chosen.epoch else ""
+            print(
+                f"  epoch {entry['epoch']:>4}: test {entry['test_success_rate']:.2f}, validation "
+                f"{entry['validation_success_rate']:.2f} ({entry['ci_low']:.2f}-{entry['ci_high']:.2f}){mark}"
+            )
+        print(f"  wrote {selection.path} (its validation score is biased upwards: evaluate it)")
     return 0

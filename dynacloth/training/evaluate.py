@@ -14,7 +14,12 @@ import numpy as np
 from tqdm import tqdm
 
 from dynacloth.envs.action_noise import ActionNoise, check_noise_std
-from dynacloth.training.checkpoint import BEST_POLICY_FILE, LAST_POLICY_FILE, load_policy
+from dynacloth.training.checkpoint import (
+    BEST_POLICY_FILE,
+    LAST_POLICY_FILE,
+    SELECTED_POLICY_FILE,
+    load_policy,
+)
 from dynacloth.training.rollout import EVAL_STREAM, env_horizon, episode_seed, run_episodes
 from dynacloth.training.run_info import read_params
 
@@ -67,7 +72,7 @@ def evaluate(
     run_dir: str | os.PathLike[str],
     episodes: int,
     video_path: str | os.PathLike[str] | None = None,
-    policy: str = "best",
+    policy: str | os.PathLike[str] = "best",
     video_episodes: int = 3,
     seed: int | None = None,
     frame_every: int = VIDEO_FRAME_EVERY,
@@ -75,19 +80,22 @@ def evaluate(
     video_size: tuple[int, int] | None = None,
     progress: bool = False,
     action_noise: float = 0.0,
+    stream: int = EVAL_STREAM,
 ) -> EvalResult:
-    """Run `episodes` episodes of run_dir's best (falling back to last) or last policy, noise-free or,
-    with action_noise > 0, with that std of Gaussian noise on its velocity actions (ActionNoise: as the
+    """Run `episodes` episodes of run_dir's best (falling back to last), last or selected policy (or of a
+    policy file given as a path, e.g. one of the run's policies/epoch_*.pt), noise-free or, with
+    action_noise > 0, with that std of Gaussian noise on its velocity actions (ActionNoise: as the
     recorded demonstrations have it, drawn from each episode's reset seed).
 
-    Reset seeds come from a stream of their own, so these episodes differ from training and test ones;
-    seed defaults to the run's seed. With video_path, the first video_episodes episodes are recorded,
-    a frame every frame_every steps, at video_fps(env, frame_every): the video plays in real time.
-    The other episodes are played n_envs at a time, one thread an env; episode k is reset with the same
-    seed whatever n_envs is, and each env's action is computed alone (act_row_by_row), so the score does
-    not depend on n_envs or on the video. video_size (width, height) renders the video at that size
-    instead of the env's default, for envs that take render_width and render_height (the cloth envs
-    do); a .gif path writes a GIF. progress shows a bar over the episodes with the successes so far.
+    Reset seeds come from a stream of their own (`stream`; select_policy() validates on another), so these
+    episodes differ from training and test ones; seed defaults to the run's seed. With video_path, the
+    first video_episodes episodes are recorded, a frame every frame_every steps, at video_fps(env,
+    frame_every): the video plays in real time. The other episodes are played n_envs at a time, one thread
+    an env; episode k is reset with the same seed whatever n_envs is, and each env's action is computed
+    alone (act_row_by_row), so the score does not depend on n_envs or on the video. video_size (width,
+    height) renders the video at that size instead of the env's default, for envs that take render_width
+    and render_height (the cloth envs do); a .gif path writes a GIF. progress shows a bar over the
+    episodes with the successes so far.
     """
     run_dir = Path(run_dir)
     if not run_dir.is_dir():
@@ -113,7 +121,7 @@ def evaluate(
     bar = tqdm(total=episodes, desc="evaluating", unit="episode", disable=not progress)
     try:
         horizon = env_horizon(env)
-        seeds = [episode_seed(seed, EVAL_STREAM, index) for index in range(episodes)]
+        seeds = [episode_seed(seed, stream, index) for index in range(episodes)]
         # Recorded episodes are played alone on the rendering env; the rest n_envs at a time.
         groups = [seeds[i : i + 1] for i in range(recorded)]
         groups += [seeds[i : i + len(envs)] for i in range(recorded, episodes, len(envs))]
@@ -155,13 +163,27 @@ def evaluate(
     )
 
 
-def _policy_file(run_dir: Path, policy: str) -> Path:
-    if policy not in ("best", "last"):
-        raise ValueError(f"policy must be 'best' or 'last', got {policy!r}")
-    names = (BEST_POLICY_FILE, LAST_POLICY_FILE) if policy == "best" else (LAST_POLICY_FILE,)
+POLICY_NAMES = {
+    "best": (BEST_POLICY_FILE, LAST_POLICY_FILE),
+    "last": (LAST_POLICY_FILE,),
+    "selected": (SELECTED_POLICY_FILE,),
+}
+"""evaluate()'s policy names, each with the files it reads, the first present."""
+
+
+def _policy_file(run_dir: Path, policy: str | os.PathLike[str]) -> Path:
+    if not isinstance(policy, str):
+        if not Path(policy).is_file():
+            raise FileNotFoundError(f"no such policy file: {policy}")
+        return Path(policy)
+    if policy not in POLICY_NAMES:
+        raise ValueError(f"policy must be one of {', '.join(map(repr, POLICY_NAMES))}, got {policy!r}")
+    names = POLICY_NAMES[policy]
     for name in names:
         if (run_dir / name).is_file():
             return run_dir / name
+    if policy == "selected":
+        raise FileNotFoundError(f"{run_dir} holds no {SELECTED_POLICY_FILE}: run `dynacloth select` first")
     raise FileNotFoundError(f"{run_dir} holds no {' or '.join(names)}: has it finished an epoch?")
 
 

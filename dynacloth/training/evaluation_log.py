@@ -79,25 +79,33 @@ def _measurement(entry: dict[str, Any]) -> tuple[Any, ...]:
     return (*(entry[k] for k in KEY), action_noise_of(entry))
 
 
+def policy_evaluation(
+    run_dir: str | os.PathLike[str], policy: str, action_noise: float = 0.0
+) -> dict[str, Any] | None:
+    """The run's evaluation of the policy file named `policy` (e.g. selected_policy.pt) under
+    `action_noise` on the most episodes (the latest such), or None."""
+    entries = [
+        e for e in read_evaluations(run_dir) if e["policy"] == policy and action_noise_of(e) == action_noise
+    ]
+    return max(reversed(entries), key=lambda e: e["episodes"]) if entries else None
+
+
 def best_policy_evaluation(
     run_dir: str | os.PathLike[str], action_noise: float = 0.0
 ) -> dict[str, Any] | None:
-    """The run's evaluation of its best policy under `action_noise` (default: noise-free) on the most
-    episodes (the latest such), or None."""
-    best = [
-        e
-        for e in read_evaluations(run_dir)
-        if e["policy"] == "best_policy.pt" and action_noise_of(e) == action_noise
-    ]
-    return max(reversed(best), key=lambda e: e["episodes"]) if best else None
+    """policy_evaluation() of the best policy (default: noise-free)."""
+    return policy_evaluation(run_dir, "best_policy.pt", action_noise)
 
 
-def anchor_drift_evaluation(run_dir: str | os.PathLike[str]) -> dict[str, Any] | None:
-    """The run's latest noise-free evaluation of its best policy that measured the anchor points' drift
-    (``anchor_drift_median``; tasks with anchor points, evaluated since it is recorded), or None."""
+def anchor_drift_evaluation(
+    run_dir: str | os.PathLike[str], policy: str = "best_policy.pt"
+) -> dict[str, Any] | None:
+    """The run's latest noise-free evaluation of its best policy (or of the policy file named `policy`)
+    that measured the anchor points' drift (``anchor_drift_median``; tasks with anchor points, evaluated
+    since it is recorded), or None."""
     measured = [
         e
         for e in read_evaluations(run_dir)
-        if e["policy"] == "best_policy.pt" and action_noise_of(e) == 0.0 and "anchor_drift_median" in e
+        if e["policy"] == policy and action_noise_of(e) == 0.0 and "anchor_drift_median" in e
     ]
     return measured[-1] if measured else None

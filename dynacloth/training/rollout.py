@@ -16,9 +16,10 @@ from dynacloth.replay.episode import EpisodeBatch
 PolicyFn = Callable[[np.ndarray, np.ndarray], np.ndarray]
 """(observation (N, o), desired_goal (N, g)) -> action (N, a)."""
 
-TRAIN_STREAM, TEST_STREAM, EVAL_STREAM, EXPLORE_STREAM = 0, 1, 2, 3
-"""Seed streams: training episodes, end-of-epoch test episodes, evaluate()'s episodes, and (with
-DDPGConfig.n_collectors > 1) each training cycle's exploration noise."""
+TRAIN_STREAM, TEST_STREAM, EVAL_STREAM, EXPLORE_STREAM, VALIDATION_STREAM = 0, 1, 2, 3, 4
+"""Seed streams: training episodes, end-of-epoch test episodes, evaluate()'s episodes, (with
+DDPGConfig.n_collectors > 1) each training cycle's exploration noise, and select_policy()'s validation
+episodes. Whatever the seeds, episodes of two streams never share a reset seed's derivation."""
 
 
 def episode_seed(run_seed: int, stream: int, index: int) -> int:

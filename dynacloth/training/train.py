@@ -20,6 +20,7 @@ from dynacloth.training.checkpoint import (
     BEST_POLICY_FILE,
     CHECKPOINT_FILE,
     LAST_POLICY_FILE,
+    epoch_policy_path,
     restore_checkpoint,
     save_checkpoint,
     save_policy,
@@ -172,6 +173,8 @@ def _run_epochs(
         progress.epoch_done(epoch, success, max(best, success))
         logger.log_epoch(metrics)
         save_policy(run_dir / LAST_POLICY_FILE, agent, epoch, success)
+        epoch_policy_path(run_dir, epoch).parent.mkdir(exist_ok=True)
+        save_policy(epoch_policy_path(run_dir, epoch), agent, epoch, success)
         if success >= best:
             best = success
             save_policy(run_dir / BEST_POLICY_FILE, agent, epoch, success)

@@ -212,6 +212,25 @@ def test_the_anchor_points_drift_is_reported_from_the_evaluation_that_measured_i
     assert "| 0.90 (0.80-0.95) on 100, seed 500 | 16.5 cm; 3 of 3 (on 4, seed 500) |" in row
 
 
+def test_selected_policies_have_a_table_of_their_own(tmp_path) -> None:
+    from pathlib import Path
+
+    from dynacloth.training.evaluate import EvalResult
+    from dynacloth.training.evaluation_log import record_evaluation
+
+    run = fake_run(tmp_path / "runs" / "s0", "dynacloth/SidewaysFold-v1", "ddpg-demo-her", 0, [0.2, 0.9])
+    record_evaluation(run, EvalResult(0.7, 0.6, 0.8, 100, Path("best_policy.pt"), None, 500, 1))
+    assert main(["report", "--ablation", str(tmp_path / "runs"), "--out", str(tmp_path / "report")]) == 0
+    assert "## Selected policies" not in (tmp_path / "report" / "report.md").read_text()
+    record_evaluation(run, EvalResult(0.85, 0.77, 0.91, 100, Path("selected_policy.pt"), None, 500, 0))
+    assert main(["report", "--ablation", str(tmp_path / "runs"), "--out", str(tmp_path / "report")]) == 0
+    best, selected = (tmp_path / "report" / "report.md").read_text().split("## Selected policies")
+    assert "| 0.70 (0.60-0.80) on 100, seed 500 |" in best and "0.85" not in best.split("## Best")[1]
+    assert "| selected policy's epoch |" in selected
+    assert "| 0 | 0.85 (0.77-0.91) on 100, seed 500 |" in selected
+    assert "Median over seeds: SidewaysFold ddpg-demo-her: 0.85 over 1 seed." in selected
+
+
 def test_a_mean_of_exactly_the_solved_level_counts_as_solved(tmp_path) -> None:
     # (0.9 + 0.7 + 0.8) / 3 is 0.7999999999999999 in floating point: still "solved" (>= 0.8).
     for seed in range(3):

@@ -17,6 +17,8 @@ def test_kept_runs_keep_their_layout_and_evaluate_from_the_copy(tmp_path):
     runs = tmp_path / "runs"
     train(register_toy_env(), tiny_config(n_epochs=1), runs / "sweep" / "seed-0", progress_bar=False)
     assert main(["evaluate", str(runs / "sweep" / "seed-0"), "--episodes", "3", "--save"]) == 0
+    select = ["select", str(runs / "sweep" / "seed-0"), "--episodes", "2", "--envs", "1", "--no-progress"]
+    assert main(select) == 0
     (runs / "unfinished").mkdir()
     (runs / "unfinished" / "params.json").write_text("{}")
 
@@ -28,11 +30,14 @@ def test_kept_runs_keep_their_layout_and_evaluate_from_the_copy(tmp_path):
     assert "unfinished: skipped" in done.stdout
     kept = tmp_path / "results" / "sweep" / "seed-0"
     names = ["best_policy.pt", "evaluations.json", "params.json", "progress.csv"]
+    names += ["selected_policy.pt", "selection.json"]  # not policies/: the candidates stay behind
     assert sorted(path.name for path in kept.iterdir()) == names
     assert not (tmp_path / "results" / "unfinished").exists()
     original = evaluate(runs / "sweep" / "seed-0", episodes=10)
     copy = evaluate(kept, episodes=10)
     assert copy.success_rate == original.success_rate
+    selected = evaluate(runs / "sweep" / "seed-0", episodes=10, policy="selected")
+    assert evaluate(kept, episodes=10, policy="selected").success_rate == selected.success_rate
 
 
 def test_a_copy_keeps_its_own_evaluations_of_the_same_run_but_not_another_runs(tmp_path):
