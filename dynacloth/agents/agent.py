@@ -60,7 +60,7 @@ class DDPGAgent:
         """The format the updates' matrix products ran in: ``bf16`` or ``fp32``."""
         sizes = (dims.obs, dims.goal, dims.action, config.hidden_layers, config.hidden_units, config.max_u)
         self.actor = Actor(*sizes).to(self.device)
-        self.critic = Critic(*sizes).to(self.device)
+        self.critic = Critic(*sizes, layer_norm=config.critic_layer_norm).to(self.device)
         self.actor_target = copy.deepcopy(self.actor)
         self.critic_target = copy.deepcopy(self.critic)
         for network in (self.actor_target, self.critic_target):
@@ -128,8 +128,16 @@ class DDPGAgent:
         autocast = network_autocast(self.precision, self.device)
 
         with torch.no_grad(), autocast:
-            next_q = self.critic_target(next_obs, goal, self.actor_target(next_obs, goal)).float()
-        target = losses.td_target(self._tensor(batch.reward), next_q, c.gamma, self.clip_return)
+            next_action = self.actor_target(next_obs, goal)
+            if c.target_policy_noise > 0.0:
+                next_action = losses.smoothed_target_action(
+                    next_action.float(), c.target_policy_noise, c.target_noise_clip, c.max_u
+                )
+            next_q = self.critic_target(next_obs, goal, next_action).float()
+        discount: float | torch.Tensor = c.gamma
+        if batch.steps is not None:
+            discount = torch.pow(c.gamma, self._tensor(batch.steps))
+        target = losses.td_target(self._tensor(batch.reward), next_q, discount, self.clip_return)
         with autocast:
             q = self.critic(obs, goal, action).float()
         critic_loss = losses.critic_loss(q, target)

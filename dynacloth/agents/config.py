@@ -78,6 +78,22 @@ class DDPGConfig:
     q_filter: bool = True
     """Clone a demo action only where the critic rates it above the policy's action."""
 
+    # Beyond the paper: named options, all off by default (the paper's agent).
+    critic_layer_norm: bool = False
+    """A LayerNorm (with its gain and bias) after each hidden layer of the critic, before the ReLU; it
+    bounds the features that a bootstrapped target is fitted to, a known cure for critics that drift."""
+    target_policy_noise: float = 0.0
+    """TD3's target-policy smoothing: std, as a fraction of max_u, of Gaussian noise added to the target
+    actor's action in the TD target (then clipped to the action range), so the critic is fitted to an
+    average over nearby actions rather than to a sharp peak the actor may exploit. 0: none (the paper)."""
+    target_noise_clip: float = 0.5
+    """That noise is clipped to +- this fraction of max_u (TD3's 0.5)."""
+    n_step: int = 1
+    """Steps of real (HER-relabelled) reward before the TD target bootstraps: r_t + ... +
+    gamma^(m-1) r_{t+m-1} + gamma^m Q'(o_{t+m}), m = min(n_step, steps left). Sparse rewards spread n
+    times as far per update; the steps were taken by older policies and nothing corrects for it, so the
+    target is biased towards their returns. 1: one-step returns (the paper)."""
+
     random_eps: float = 0.1
     """Probability of replacing a training action by a uniform random one. Branch head (early code: 0.3).
     A random action also draws the grip at random, so at 0.3 a held corner is dropped every few steps
@@ -300,6 +316,7 @@ def _check_values(c: DDPGConfig) -> None:
     ):
         _require(getattr(c, name) >= 1, name, "at least 1", getattr(c, name))
     _require(c.n_epochs >= 0, "n_epochs", "non-negative", c.n_epochs)
+    _require(c.n_step >= 1, "n_step", "at least 1", c.n_step)
     _require(c.replay_k >= 0, "replay_k", "non-negative", c.replay_k)
     for name in ("actor_lr", "critic_lr", "max_u", "clip_obs", "norm_eps", "norm_clip"):
         value = getattr(c, name)
@@ -307,7 +324,7 @@ def _check_values(c: DDPGConfig) -> None:
     _require(0.0 < c.gamma < 1.0, "gamma", "in (0, 1)", c.gamma)
     _require(0.0 <= c.polyak <= 1.0, "polyak", "in [0, 1]", c.polyak)
     _require(0.0 <= c.random_eps <= 1.0, "random_eps", "in [0, 1]", c.random_eps)
-    for name in ("noise_eps", "action_l2"):
+    for name in ("noise_eps", "action_l2", "target_policy_noise", "target_noise_clip"):
         value = getattr(c, name)
         _require(math.isfinite(value) and value >= 0, name, "a non-negative finite number", value)
     for name in ("lambda1", "lambda2"):

@@ -5,12 +5,25 @@ from __future__ import annotations
 import torch
 
 
-def td_target(reward: torch.Tensor, next_q: torch.Tensor, gamma: float, clip_return: float) -> torch.Tensor:
-    """r + gamma * Q'(o', g, pi'(o', g)), clipped to [-clip_return, 0] and cut from the graph.
+def td_target(
+    reward: torch.Tensor, next_q: torch.Tensor, discount: float | torch.Tensor, clip_return: float
+) -> torch.Tensor:
+    """r + discount * Q'(o', g, pi'(o', g)), clipped to [-clip_return, 0] and cut from the graph;
+    discount is gamma, or per row gamma ** m for n-step rows (r then sums m discounted rewards).
 
     No done mask: episodes only end by the time limit, so o' is never terminal.
     """
-    return torch.clamp(reward + gamma * next_q, -clip_return, 0.0).detach()
+    return torch.clamp(reward + discount * next_q, -clip_return, 0.0).detach()
+
+
+def smoothed_target_action(
+    action: torch.Tensor, noise_std: float, noise_clip: float, max_u: float
+) -> torch.Tensor:
+    """TD3's target-policy smoothing: action + clip(N(0, (noise_std max_u)²), +- noise_clip max_u),
+    clipped to [-max_u, max_u]. The noise comes from torch's global generator, which checkpoints keep."""
+    noise = torch.randn(action.shape, device=action.device, dtype=action.dtype)
+    noise = torch.clamp(noise * noise_std * max_u, -noise_clip * max_u, noise_clip * max_u)
+    return torch.clamp(action + noise, -max_u, max_u)
 
 
 def critic_loss(q: torch.Tensor, target: torch.Tensor) -> torch.Tensor:

@@ -67,10 +67,16 @@ class EpisodeReplayBuffer:
         return EpisodeBatch(*(array[: self._size] for array in self._storage))
 
     def sample(
-        self, batch_size: int, future_p: float, reward_fn: RewardFn, rng: np.random.Generator
+        self,
+        batch_size: int,
+        future_p: float,
+        reward_fn: RewardFn,
+        rng: np.random.Generator,
+        n_step: int = 1,
+        gamma: float = 1.0,
     ) -> TransitionBatch:
-        """HER-sample batch_size transitions from the stored episodes."""
-        return sample_her_transitions(self.episodes(), batch_size, future_p, reward_fn, rng)
+        """HER-sample batch_size transitions from the stored episodes (n_step > 1: n-step returns)."""
+        return sample_her_transitions(self.episodes(), batch_size, future_p, reward_fn, rng, n_step, gamma)
 
     def state_dict(self) -> dict[str, object]:
         """Filled contents and write position, as plain arrays and ints."""

@@ -150,10 +150,11 @@ class Trainer:
     def sample_batch(self) -> tuple[TransitionBatch, int]:
         """agent_batch_size agent rows, then demo_batch_size demo rows when demos are on."""
         c, rng = self.config, self.rngs["sample"]
-        batch = self.buffer.sample(c.agent_batch_size, c.future_p, self.reward_fn, rng)
+        returns = (c.n_step, c.gamma)
+        batch = self.buffer.sample(c.agent_batch_size, c.future_p, self.reward_fn, rng, *returns)
         if self.demo_buffer is None:
             return batch, 0
-        demos = self.demo_buffer.sample(c.demo_batch_size, c.future_p, self.reward_fn, rng)
+        demos = self.demo_buffer.sample(c.demo_batch_size, c.future_p, self.reward_fn, rng, *returns)
         return concatenate_transitions(batch, demos), c.demo_batch_size
 
     def learn(self) -> list[UpdateStats]:

@@ -30,6 +30,10 @@ FIELDS_ADDED_LATER = {
     "backend": "cpu",
     "overlap_test": False,
     "n_collectors": 1,
+    "critic_layer_norm": False,
+    "target_policy_noise": 0.0,
+    "target_noise_clip": 0.5,
+    "n_step": 1,
 }
 """Config fields that params.json files written before them lack, with the value such a run ran with."""
 

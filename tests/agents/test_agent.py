@@ -169,6 +169,60 @@ def test_state_dict_round_trip_continues_identically():
     np.testing.assert_array_equal(agent.act(batch.obs, batch.goal), clone.act(batch.obs, batch.goal))
 
 
+def test_an_n_step_row_bootstraps_with_gamma_to_its_steps():
+    torch.manual_seed(0)
+    agent = DDPGAgent(small_config(gamma=0.9, clip_return=False), DIMS)
+    batch = random_batch(32)._replace(steps=np.array([1, 2, 3, 1] * 8, dtype=np.int64))
+    reward, action = torch.as_tensor(batch.reward), torch.as_tensor(batch.action)
+    with torch.no_grad():
+        next_obs = agent.obs_norm(torch.as_tensor(batch.next_obs))
+        obs, goal = agent._inputs(batch.obs, batch.goal)
+        next_q = agent.critic_target(next_obs, goal, agent.actor_target(next_obs, goal))
+        q = agent.critic(obs, goal, action)
+
+    def loss(discount: torch.Tensor | float) -> float:
+        target = torch.clamp(reward + discount * next_q, max=0.0)  # returns of 0/-1 rewards are <= 0
+        return torch.mean((target - q) ** 2).item()
+
+    expected = loss(0.9 ** torch.as_tensor(batch.steps, dtype=torch.float32))
+    assert agent.train_step(batch, n_demo=0).critic_loss == pytest.approx(expected, rel=1e-5)
+    assert expected != pytest.approx(loss(0.9), rel=1e-3)
+
+
+def test_target_policy_noise_draws_from_torchs_generator_and_is_off_by_default():
+    def critic_loss(seed: int, **options) -> float:
+        torch.manual_seed(0)
+        agent = DDPGAgent(small_config(**options), DIMS)
+        torch.manual_seed(seed)
+        return agent.train_step(random_batch(32), n_demo=0).critic_loss
+
+    assert critic_loss(1) == critic_loss(2)
+    smoothed = critic_loss(1, target_policy_noise=0.3)
+    assert smoothed == critic_loss(1, target_policy_noise=0.3)
+    assert smoothed != critic_loss(2, target_policy_noise=0.3) and smoothed != critic_loss(1)
+
+
+def test_a_layer_normed_critic_has_a_norm_per_hidden_layer_and_round_trips():
+    torch.manual_seed(0)
+    config = small_config(method="ddpg-demo-her", critic_layer_norm=True, target_policy_noise=0.2, n_step=3)
+    agent = DDPGAgent(config, DIMS)
+    norms = [layer for layer in agent.critic.net if isinstance(layer, torch.nn.LayerNorm)]
+    assert len(norms) == config.hidden_layers
+    assert not any(isinstance(layer, torch.nn.LayerNorm) for layer in agent.actor.net)
+    agent.train_step(random_batch(32, seed=1), n_demo=8)
+    clone = DDPGAgent(config, DIMS)
+    clone.load_state_dict(copy.deepcopy(agent.state_dict()))
+    batch = random_batch(32, seed=2)
+    torch.manual_seed(5)
+    first = agent.train_step(batch, 8)
+    torch.manual_seed(5)
+    assert clone.train_step(batch, 8) == first
+    with pytest.raises(ValueError, match="n_step must be at least 1"):
+        small_config(n_step=0)
+    with pytest.raises(ValueError, match="target_policy_noise must be a non-negative"):
+        small_config(target_policy_noise=-0.1)
+
+
 def test_cuda_is_refused_without_a_device():
     if torch.cuda.is_available():
         pytest.skip("a CUDA device is present")

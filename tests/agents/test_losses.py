@@ -27,7 +27,7 @@ def test_bc_loss_is_a_masked_sum_not_a_mean():
 def test_td_target_is_clipped_to_the_return_range_and_detached():
     reward = torch.tensor([0.0, -1.0, -1.0])
     next_q = torch.tensor([5.0, -10.0, -200.0], requires_grad=True)
-    target = losses.td_target(reward, next_q, gamma=0.98, clip_return=50.0)
+    target = losses.td_target(reward, next_q, discount=0.98, clip_return=50.0)
     torch.testing.assert_close(target, torch.tensor([0.0, -1.0 - 9.8, -50.0]))
     assert not target.requires_grad
 
@@ -50,3 +50,15 @@ def test_a_dimension_left_out_of_the_action_penalty_counts_as_zero():
 
 def test_critic_loss_is_the_mean_squared_error():
     assert losses.critic_loss(torch.tensor([0.0, -2.0]), torch.tensor([-1.0, -1.0])).item() == 1.0
+
+
+def test_smoothed_target_actions_stay_near_the_action_and_in_range():
+    torch.manual_seed(0)
+    action = torch.tensor([[0.0, 0.95, -1.0]]).repeat(20_000, 1)
+    smoothed = losses.smoothed_target_action(action, noise_std=0.2, noise_clip=0.5, max_u=1.0)
+    assert smoothed.abs().max() <= 1.0
+    noise = smoothed[:, 0]  # the unclipped column
+    assert noise.abs().max() <= 0.5 and noise.abs().max() > 0.45
+    assert abs(noise.std().item() - 0.2) < 0.01 and abs(noise.mean().item()) < 0.01
+    twice = losses.smoothed_target_action(action * 2, noise_std=0.2, noise_clip=0.5, max_u=2.0)
+    assert twice[:, 0].abs().max() <= 1.0 and twice[:, 0].std().item() > 0.39  # scaled by max_u

@@ -78,3 +78,41 @@ def test_indices_mark_unrelabelled_transitions():
 def test_a_reward_fn_of_the_wrong_shape_is_refused():
     with pytest.raises(ValueError, match="compute_reward returned shape"):
         sample_her_transitions(coded_episodes(), 8, 0.8, lambda a, d: np.zeros(1), np.random.default_rng(0))
+
+
+def test_n_step_rows_sum_their_discounted_rewards_and_bootstrap_after_them():
+    gamma, n = 0.5, 3
+    batch = sample_her_transitions(coded_episodes(), 3000, 0.8, reward_fn, np.random.default_rng(5), n, gamma)
+    episode, step = batch.obs[:, 0].astype(int), batch.obs[:, 1].astype(int)
+    np.testing.assert_array_equal(batch.steps, np.minimum(n, T - step))  # fewer near the episode's end
+    np.testing.assert_array_equal(batch.next_obs[:, :2], np.stack([episode, step + batch.steps], axis=-1))
+    expected = np.zeros(len(step))
+    for k in range(n):
+        reached = np.stack([episode, np.minimum(step + k + 1, T)], axis=-1).astype(np.float32)
+        expected += np.where(k < batch.steps, gamma**k * reward_fn(reached, batch.goal), 0.0)
+    np.testing.assert_allclose(batch.reward, expected, rtol=1e-6)
+    # A goal reached on the way is a 0 among the -1s: e.g. reached at the second step, -1 + 0 + -0.25.
+    second = (batch.goal[:, 1] == step + 2) & (batch.steps == 3)
+    assert second.any() and np.all(batch.reward[second] == -1.25)
+    assert set(np.unique(batch.steps)) == {1, 2, 3}
+
+
+def test_one_step_rows_are_the_plain_ones():
+    plain = sample_her_transitions(coded_episodes(), 64, 0.8, reward_fn, np.random.default_rng(6))
+    one = sample_her_transitions(coded_episodes(), 64, 0.8, reward_fn, np.random.default_rng(6), 1, 0.5)
+    assert plain.steps is None and one.steps is None
+    for a, b in zip(plain[:-1], one[:-1], strict=True):
+        np.testing.assert_array_equal(a, b)
+    with pytest.raises(ValueError, match="n_step must be at least 1"):
+        sample_her_transitions(coded_episodes(), 8, 0.8, reward_fn, np.random.default_rng(0), 0)
+
+
+def test_concatenated_batches_keep_their_steps():
+    from dynacloth.replay.her import concatenate_transitions
+
+    one = sample_her_transitions(coded_episodes(), 5, 0.8, reward_fn, np.random.default_rng(7))
+    three = sample_her_transitions(coded_episodes(), 4, 0.8, reward_fn, np.random.default_rng(7), 3, 0.9)
+    assert concatenate_transitions(one, one).steps is None
+    both = concatenate_transitions(three, one)
+    assert len(both.reward) == 9 and list(both.steps[4:]) == [1] * 5
+    np.testing.assert_array_equal(both.steps[:4], three.steps)

@@ -40,6 +40,14 @@ def test_ddpg_her_solves_point_reach_with_episodes_played_two_cycles_ahead(tmp_p
     assert evaluate(tmp_path, episodes=100, policy="last").success_rate >= 0.9
 
 
+def test_ddpg_her_solves_point_reach_with_the_options_beyond_the_paper(tmp_path):
+    # A layer-normed critic, TD3's target-policy smoothing and 3-step returns, all at once.
+    options = {"critic_layer_norm": True, "target_policy_noise": 0.2, "n_step": 3}
+    config = tiny_config(method="ddpg-her", seed=0, n_epochs=BUDGET_EPOCHS, **options)
+    train(register_toy_env(), config, tmp_path, progress_bar=False)
+    assert evaluate(tmp_path, episodes=100, policy="last").success_rate >= 0.9
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("seed", [1, 2, 3])
 def test_the_gap_holds_on_other_seeds(tmp_path, seed):
