@@ -1,9 +1,11 @@
 #!/usr/bin/env bash
 # Train the study runs that the README's figures still need, one at a time, in the order of
-# docs/results-v2.md ("The plan for the remaining runs"), and copy each finished one's small files
-# (with its last policy) into results/sweeps (commit them). Every step skips finished runs (here or
-# under results/sweeps) and resumes unfinished ones from their checkpoints, so running this again
-# continues where a killed one stopped.
+# docs/results-v2.md ("The plan for the remaining runs"); evaluate each finished one on 100 fresh
+# episodes from seed 500 (scripts/evaluate_runs.py: the best policy; for the headline ddpg-demo-her
+# runs also the last and the `dynacloth select`ed one), and copy its small files (with its last
+# policy) into results/sweeps (commit them). Every step skips finished runs (here or under
+# results/sweeps) and resumes unfinished ones from their checkpoints, and the evaluations skip what is
+# recorded, so running this again continues where a killed one stopped.
 #
 #   bash scripts/continue_runs.sh            # everything, in order
 #   bash scripts/continue_runs.sh --dry-run  # each step's runs and their state; trains nothing
@@ -13,8 +15,11 @@ dynacloth=${DYNACLOTH:-.venv/bin/dynacloth}
 python=${PYTHON:-.venv/bin/python}
 extra=("$@")
 
-step() {  # step SWEEP_FILE [--only FIELD=VALUE ...]
+step() {  # step SWEEP_FILE [EVALUATE_RUNS_OPTION ...] -- [--only FIELD=VALUE ...]
   local file=$1
+  shift
+  local evaluation=()
+  while [[ $1 != -- ]]; do evaluation+=("$1"); shift; done
   shift
   local name
   name=$(sed -n 's/^name = "\(.*\)"/\1/p' "$file")
@@ -22,17 +27,19 @@ step() {  # step SWEEP_FILE [--only FIELD=VALUE ...]
   "$dynacloth" sweep "$file" --engine local --out runs/sweeps --kept results/sweeps --no-progress "$@" \
     "${extra[@]}"
   if [[ " ${extra[*]} " != *" --dry-run "* && -d runs/sweeps/$name ]]; then
+    "$python" scripts/evaluate_runs.py "runs/sweeps/$name" "${evaluation[@]}"
     "$python" scripts/keep_runs.py "runs/sweeps/$name" "results/sweeps/$name" --finished --last
   fi
 }
 
 # 1-2. The headline: ddpg-demo-her on both v2 folding tasks, seeds 0 and 1, then seed 2.
-step experiments/ablation-v2.toml --only method=ddpg-demo-her --only seed=0,1
-step experiments/ablation-v2.toml --only method=ddpg-demo-her --only seed=2
+headline=(--method ddpg-demo-her --last --select)
+step experiments/ablation-v2.toml "${headline[@]}" -- --only method=ddpg-demo-her --only seed=0,1
+step experiments/ablation-v2.toml "${headline[@]}" -- --only method=ddpg-demo-her --only seed=2
 # 3. The v2 ablation's other methods.
-step experiments/ablation-v2.toml
+step experiments/ablation-v2.toml --
 # 4. The v2 observation study (4 and 12 points; its 8-point runs are the ablation's).
-step experiments/observation-v2.toml
+step experiments/observation-v2.toml --
 # 5. Placing (unchanged in v2): the v1 ablation and observation study.
-step experiments/ablation.toml --only task=place-on-table
-step experiments/observation.toml --only task=place-on-table
+step experiments/ablation.toml -- --only task=place-on-table
+step experiments/observation.toml -- --only task=place-on-table

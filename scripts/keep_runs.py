@@ -13,7 +13,7 @@ Only runs that have finished an epoch (they hold progress.csv and best_policy.pt
 file is written through a temporary name, so an interrupted copy leaves no half-written file. A copy of
 another run at the same place (params.json says it started at another time) loses the files this run
 does not hold, so it never keeps that run's evaluations; a copy of the same run keeps the evaluations
-made on the copy.
+made on the copy beside those made on the run (the run's win where both measured the same).
 """
 
 from __future__ import annotations
@@ -25,6 +25,8 @@ import shutil
 from pathlib import Path
 
 from dynacloth.experiments.curves import read_run
+from dynacloth.experiments.files import write_text_atomically
+from dynacloth.training.evaluation_log import EVALUATIONS_FILE, merged_evaluations, read_evaluations
 
 KEPT = (
     "params.json",
@@ -54,7 +56,11 @@ def keep(
     target.mkdir(parents=True, exist_ok=True)
     another_run = started(target) not in (None, started(run))
     for name in names:
-        if (run / name).is_file():
+        if name == EVALUATIONS_FILE and (run / name).is_file() and not another_run:
+            # Evaluations made on the copy and on the run are all of this run: keep both.
+            merged = merged_evaluations(read_evaluations(target), read_evaluations(run))
+            write_text_atomically(target / name, json.dumps(merged, indent=2) + "\n")
+        elif (run / name).is_file():
             temporary = target / (name + ".tmp")
             shutil.copyfile(run / name, temporary)
             os.replace(temporary, target / name)

@@ -75,6 +75,13 @@ def action_noise_of(entry: dict[str, Any]) -> float:
     return float(entry.get("action_noise", 0.0))
 
 
+def merged_evaluations(older: list[dict[str, Any]], newer: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Two records of one run's evaluations as one: older's entries that newer does not measure again,
+    then newer's."""
+    measured = {_measurement(e) for e in newer}
+    return [e for e in older if _measurement(e) not in measured] + newer
+
+
 def _measurement(entry: dict[str, Any]) -> tuple[Any, ...]:
     return (*(entry[k] for k in KEY), action_noise_of(entry))
 

@@ -56,6 +56,10 @@ def test_a_copy_keeps_its_own_evaluations_of_the_same_run_but_not_another_runs(t
     assert main(["evaluate", str(results / "s0"), "--episodes", "3", "--save"]) == 0
     keep(old.parent)  # the same run again: the evaluation made on the copy stays
     assert (results / "s0" / "evaluations.json").is_file()
+    assert main(["evaluate", str(old), "--episodes", "2", "--save"]) == 0
+    keep(old.parent)  # ... beside one made on the run since
+    kept = json.loads((results / "s0" / "evaluations.json").read_text())
+    assert [e["episodes"] for e in kept] == [3, 2]
     keep(new.parent)  # another run at the same place: that evaluation was not of it
     assert not (results / "s0" / "evaluations.json").exists()
     assert (results / "s0" / "params.json").read_text() == (new / "params.json").read_text()
