@@ -24,18 +24,22 @@ def record_episodes(
     action_noise: float = ACTION_NOISE,
     only_successful: bool = True,
     max_tries: int | None = None,
+    rng: np.random.Generator | None = None,
+    first_try: int = 0,
 ) -> tuple[EpisodeBatch, int]:
     """Play the motion until ``n_episodes`` are kept; returns them and how many episodes were played.
 
-    Episode k is reset with seed ``seed + k``; the action noise and each episode's motion (``make_motion``
-    is called with the generator, so a randomised demonstrator draws from it) come from one generator
-    seeded with ``seed``, so a recording is reproducible.
+    Episode k is reset with seed ``seed + first_try + k``; the action noise and each episode's motion
+    (``make_motion`` is called with the generator, so a randomised demonstrator draws from it) come from
+    one generator, ``rng`` or else one seeded with ``seed``, so a recording is reproducible. A recording
+    may be made in parts: calls that pass on the same generator, each with ``first_try`` the episodes
+    played before it, record what one call would.
     """
     if n_episodes < 1:
         raise ValueError(f"n_episodes: must be >= 1, got {n_episodes}")
     unwrapped = env.unwrapped
     velocity_dims = 3
-    rng = np.random.default_rng(seed)
+    rng = np.random.default_rng(seed) if rng is None else rng
     max_tries = max_tries if max_tries is not None else 50 * n_episodes
     kept: list[dict[str, np.ndarray]] = []
     tries = 0
@@ -45,7 +49,7 @@ def record_episodes(
                 f"only {len(kept)} of {n_episodes} successful episodes in {tries} tries; "
                 "lower the noise or record unsuccessful episodes too"
             )
-        obs, _ = env.reset(seed=seed + tries)
+        obs, _ = env.reset(seed=seed + first_try + tries)
         tries += 1
         motion = make_motion(rng)
         motion.reset(unwrapped)

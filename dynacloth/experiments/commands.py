@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import shutil
 import sys
 import time
 from pathlib import Path
@@ -12,6 +13,8 @@ from dynacloth.demos.randomisation import MODES
 from dynacloth.envs.registration import task_entry
 from dynacloth.experiments.curves import GROUP_FIELDS, group_curves, read_runs
 from dynacloth.experiments.table1 import (
+    CELLS_IN_PROGRESS,
+    CHUNK_EPISODES,
     TASKS,
     Cell,
     Table1Config,
@@ -66,8 +69,8 @@ def add_table1_parser(subparsers: Any) -> argparse.ArgumentParser:
         "--resume",
         action="store_true",
         help="continue the table in --out (if any): keep its cells and play only those it lacks; every "
-        "cell is written to --out as soon as it is played, so an interrupted table loses at most the "
-        "cells in flight",
+        "cell is written to --out as soon as it is played, and a cell in flight records its progress "
+        f"every {CHUNK_EPISODES} episodes in --out/{CELLS_IN_PROGRESS}/, which a resumed cell goes on from",
     )
     parser.add_argument("--no-progress", action="store_true")
     parser.set_defaults(func=run_table1_command)
@@ -114,7 +117,12 @@ def run_table1_command(args: argparse.Namespace) -> int:
     done = kept[1] if resuming and kept is not None else ()
     if done and missing_cells(config, done) == 0:
         print(f"{args.out / 'table1.json'} already holds every cell asked for; nothing to play")
-    cells = run_table1(config, progress_bar=not args.no_progress, done=done, on_cell=write_cell)
+    partial_dir = args.out / CELLS_IN_PROGRESS
+    if not args.resume and partial_dir.is_dir():  # a table played afresh goes on from no earlier progress
+        shutil.rmtree(partial_dir)
+    cells = run_table1(
+        config, progress_bar=not args.no_progress, done=done, on_cell=write_cell, partial_dir=partial_dir
+    )
     config, cells = table_so_far(cells)
     out = write_table1(args.out, config, cells)
     print(markdown_table(cells), end="")

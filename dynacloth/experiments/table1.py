@@ -92,8 +92,21 @@ class Cell:
     seconds: float
 
 
-def play_cell(task: str, mode: str, repeat: int, config: Table1Config) -> Cell:
-    """Play one cell's episodes (in this process) and count the successes at the final step."""
+CHUNK_EPISODES = 10
+"""A cell being played records its progress every this many episodes (play_cell's partial_dir)."""
+CELLS_IN_PROGRESS = "cells-in-progress"
+"""The folder beside table1.json where cells being played keep their progress."""
+
+
+def play_cell(
+    task: str, mode: str, repeat: int, config: Table1Config, partial_dir: Path | None = None
+) -> Cell:
+    """Play one cell's episodes (in this process) and count the successes at the final step.
+
+    With partial_dir, the cell's progress (episodes played, successes, the noise generator's state) is
+    written there atomically every CHUNK_EPISODES episodes, and a cell whose progress is there goes on
+    from it: a killed cell loses at most CHUNK_EPISODES episodes and counts what an uninterrupted one
+    would (record_episodes in parts)."""
     import gymnasium as gym
 
     import dynacloth  # noqa: F401  (registers the environments in a worker process)
@@ -107,17 +120,76 @@ def play_cell(task: str, mode: str, repeat: int, config: Table1Config) -> Cell:
     demonstrator = scripted_demonstrator(
         env_id, mode, max_speed=env.unwrapped.world_config.gripper.max_speed, motion=config.motion
     )
-    batch, _ = record_episodes(
-        env,
-        demonstrator,
-        config.episodes,
-        seed=config.seed + 100_000 * repeat,
-        action_noise=config.action_noise,
-        only_successful=False,
-    )
+    seed = config.seed + 100_000 * repeat
+    rng = np.random.default_rng(seed)
+    progress = _read_progress(partial_dir, task, mode, repeat, config)
+    played, successes, earlier_seconds = 0, 0, 0.0
+    if progress is not None:
+        played, successes, earlier_seconds = progress["played"], progress["successes"], progress["seconds"]
+        rng.bit_generator.state = progress["rng"]
+    while played < config.episodes:
+        n = min(CHUNK_EPISODES, config.episodes - played)
+        batch, _ = record_episodes(
+            env,
+            demonstrator,
+            n,
+            seed=seed,
+            action_noise=config.action_noise,
+            only_successful=False,
+            rng=rng,
+            first_try=played,
+        )
+        played, successes = played + n, successes + int(batch.is_success[:, -1].sum())
+        if partial_dir is not None:
+            seconds = earlier_seconds + time.perf_counter() - start
+            _write_progress(partial_dir, task, mode, repeat, config, played, successes, seconds, rng)
     env.close()
-    successes = int(batch.is_success[:, -1].sum())
-    return Cell(task, mode, repeat, successes, config.episodes, time.perf_counter() - start)
+    return Cell(task, mode, repeat, successes, config.episodes, earlier_seconds + time.perf_counter() - start)
+
+
+def _progress_path(partial_dir: Path, task: str, mode: str, repeat: int) -> Path:
+    return partial_dir / f"{task}_{mode}_{repeat}.json"
+
+
+def _measures(config: Table1Config) -> dict[str, object]:
+    """What a cell's episodes depend on besides its task, mode and repeat."""
+    fields = ("episodes", "action_noise", "seed", "version", "motion")
+    return {name: getattr(config, name) for name in fields}
+
+
+def _read_progress(
+    partial_dir: Path | None, task: str, mode: str, repeat: int, config: Table1Config
+) -> dict | None:
+    """The cell's recorded progress, or None where there is none or it was played with other options."""
+    if partial_dir is None or not _progress_path(partial_dir, task, mode, repeat).is_file():
+        return None
+    try:
+        record = json.loads(_progress_path(partial_dir, task, mode, repeat).read_text())
+    except ValueError:  # not written by _write_progress (which writes whole files): start the cell over
+        return None
+    return record if isinstance(record, dict) and record.get("measures") == _measures(config) else None
+
+
+def _write_progress(
+    partial_dir: Path,
+    task: str,
+    mode: str,
+    repeat: int,
+    config: Table1Config,
+    played: int,
+    successes: int,
+    seconds: float,
+    rng: np.random.Generator,
+) -> None:
+    partial_dir.mkdir(parents=True, exist_ok=True)
+    record = {
+        "measures": _measures(config),
+        "played": played,
+        "successes": successes,
+        "seconds": seconds,
+        "rng": rng.bit_generator.state,
+    }
+    write_text_atomically(_progress_path(partial_dir, task, mode, repeat), json.dumps(record) + "\n")
 
 
 def run_table1(
@@ -125,11 +197,13 @@ def run_table1(
     progress_bar: bool = True,
     done: Iterable[Cell] = (),
     on_cell: Callable[[Cell], None] | None = None,
+    partial_dir: Path | None = None,
 ) -> list[Cell]:
     """Every cell of the table, in task, mode, repeat order.
 
     Cells in ``done`` (from an interrupted table of the same config) are taken as they are and not played
-    again. ``on_cell`` is called with each cell as soon as it has been played, in the order they finish.
+    again. ``on_cell`` is called with each cell as soon as it has been played, in the order they finish;
+    then its progress file in partial_dir (see play_cell), if any, is removed.
     """
     jobs = table_jobs(config)
     cells: dict[tuple[str, str, int], Cell] = {
@@ -144,16 +218,20 @@ def run_table1(
         bar.update()
         if on_cell is not None:
             on_cell(cell)
+        if partial_dir is not None:
+            _progress_path(partial_dir, cell.task, cell.mode, cell.repeat).unlink(missing_ok=True)
 
     if config.workers == 1:
         for job in to_play:
-            finished(play_cell(*job, config))
+            finished(play_cell(*job, config, partial_dir))
     else:
         with ProcessPoolExecutor(max_workers=config.workers) as pool:
-            futures = [pool.submit(play_cell, *job, config) for job in to_play]
+            futures = [pool.submit(play_cell, *job, config, partial_dir) for job in to_play]
             for future in as_completed(futures):
                 finished(future.result())
     bar.close()
+    if partial_dir is not None and partial_dir.is_dir() and not any(partial_dir.iterdir()):
+        partial_dir.rmdir()
     return [cells[job] for job in jobs]
 
 

@@ -35,3 +35,18 @@ def test_recording_gives_up_with_a_clear_error() -> None:
     env = gym.make("dynacloth/SidewaysFold-v0")
     with pytest.raises(RuntimeError, match="successful episodes in 1 tries"):
         record_episodes(env, lambda rng: motions.sideways_quasi_static(), n_episodes=1, seed=0, max_tries=1)
+
+
+def test_a_recording_made_in_parts_is_the_recording_made_at_once() -> None:
+    from dynacloth.demos.demonstrators import scripted_demonstrator
+
+    env = gym.make("dynacloth/DiagonalFold-v0")
+    # A randomised demonstrator draws each episode's motion from the generator, as Table 1's do.
+    make_motion = scripted_demonstrator("dynacloth/DiagonalFold-v0", "speed+trajectory")
+    whole, _ = record_episodes(env, make_motion, n_episodes=3, seed=7, only_successful=False)
+    rng = np.random.default_rng(7)
+    first, _ = record_episodes(env, make_motion, 2, seed=7, only_successful=False, rng=rng)
+    rest, _ = record_episodes(env, make_motion, 1, seed=7, only_successful=False, rng=rng, first_try=2)
+    for key in whole._fields:
+        parts = np.concatenate([getattr(first, key), getattr(rest, key)])
+        np.testing.assert_array_equal(parts, getattr(whole, key))

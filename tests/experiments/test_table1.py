@@ -153,7 +153,7 @@ def test_an_interrupted_table_keeps_its_cells_and_resume_plays_only_the_rest(tmp
     out = tmp_path / "table1"
     asked: list[tuple[str, str, int]] = []
 
-    def play(task, mode, repeat, config, fail_at=None):
+    def play(task, mode, repeat, config, partial_dir=None, fail_at=None):
         asked.append((task, mode, repeat))
         if (mode, repeat) == fail_at:
             raise _Interrupted
@@ -189,3 +189,47 @@ def test_cells_played_side_by_side_are_written_in_table_order(tmp_path) -> None:
     assert main([*argv, "--workers", "2", "--no-progress", "--out", str(out)]) == 0
     _, cells = read_table1(out)
     assert [(c.mode, c.repeat, c.episodes) for c in cells] == [("none", 0, 1), ("none", 1, 1)]
+
+
+def test_a_cell_killed_midway_goes_on_from_its_last_chunk(tmp_path, monkeypatch) -> None:
+    import dynacloth.demos.recording as recording
+    import dynacloth.experiments.table1 as table1
+
+    config = Table1Config(episodes=3, repeats=1, tasks=("diagonal-fold",), modes=("speed",), version="v0")
+    whole = table1.play_cell("diagonal-fold", "speed", 0, config)
+    monkeypatch.setattr(table1, "CHUNK_EPISODES", 1)
+    real, calls = recording.record_episodes, []
+
+    def record(*args, **kwargs):
+        calls.append(kwargs["first_try"])
+        if len(calls) == 2 and stop:
+            raise _Interrupted
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(recording, "record_episodes", record)
+    stop = True
+    with pytest.raises(_Interrupted):
+        table1.play_cell("diagonal-fold", "speed", 0, config, tmp_path)
+    progress = json.loads((tmp_path / "diagonal-fold_speed_0.json").read_text())
+    assert progress["played"] == 1
+    stop = False
+    calls.clear()
+    resumed = table1.play_cell("diagonal-fold", "speed", 0, config, tmp_path)
+    assert calls == [1, 2]  # the first episode was not played again
+    assert resumed.successes == whole.successes and resumed.episodes == 3
+    # Progress made with other options is not taken up.
+    other = Table1Config(
+        episodes=3, repeats=1, tasks=("diagonal-fold",), modes=("speed",), version="v0", seed=1
+    )
+    calls.clear()
+    table1.play_cell("diagonal-fold", "speed", 0, other, tmp_path)
+    assert calls == [0, 1, 2]
+
+
+def test_a_finished_table_leaves_no_progress_files(tmp_path) -> None:
+    out = tmp_path / "table1"
+    argv = ["table1", "--episodes", "1", "--repeats", "1", "--tasks", "diagonal-fold", "--modes", "none"]
+    (out / "cells-in-progress").mkdir(parents=True)
+    (out / "cells-in-progress" / "diagonal-fold_none_0.json").write_text("{}")  # from an abandoned table
+    assert main([*argv, "--no-progress", "--out", str(out)]) == 0
+    assert not (out / "cells-in-progress").exists()
