@@ -29,15 +29,16 @@ import dynacloth  # noqa: F401  (registers the environments)
 from dynacloth.agents.agent import DDPGAgent
 from dynacloth.training.checkpoint import load_policy
 from dynacloth.training.evaluate import POLICY_NAMES
-from dynacloth.training.rollout import EVAL_STREAM, env_horizon, episode_seed, run_episodes
+from dynacloth.training.rollout import EVAL_STREAM, env_dims, env_horizon, episode_seed, run_episodes
 from dynacloth.training.run_info import read_params
 
 Policy = Callable[[np.ndarray, np.ndarray], np.ndarray]
 
 
-def ways_to_play(agent: DDPGAgent, seed: int) -> dict[str, Policy]:
-    """The four ways, each with its own noise generator seeded alike."""
-    grip, c = agent.dims.grip_dim, agent.config
+def ways_to_play(agent: DDPGAgent, seed: int, grip: int | None) -> dict[str, Policy]:
+    """The four ways, each with its own noise generator seeded alike; grip: the action's grip column (the
+    env's, as policy files written before it was recorded do not say), or None."""
+    c = agent.config
     explore_rng, kept_grip_rng, gauss_rng = (np.random.default_rng(seed) for _ in range(3))
 
     def exploring(obs: np.ndarray, goal: np.ndarray) -> np.ndarray:
@@ -68,12 +69,11 @@ def measure(run: Path, episodes: int, policy: str = "best", seed: int = 900) -> 
     agent, _ = load_policy(run / POLICY_NAMES[policy][0])
     params = read_params(run)
     env = gym.make(params["env_id"], **params["env_kwargs"])
-    horizon = env_horizon(env)
+    horizon, grip = env_horizon(env), env_dims(env).grip_dim
     seeds = [episode_seed(seed, EVAL_STREAM, index) for index in range(episodes)]
-    grip = agent.dims.grip_dim
     results: dict[str, tuple[int, float]] = {}
     try:
-        for name, play in ways_to_play(agent, seed).items():
+        for name, play in ways_to_play(agent, seed, grip).items():
             solved, releases = 0, []
             for each in seeds:
                 batch = run_episodes([env], play, [each], horizon)

@@ -25,7 +25,7 @@ def test_four_ways_on_the_same_episodes(tmp_path):
 
     agent, _ = load_policy(tmp_path / "best_policy.pt")
     obs, goal = np.zeros((64, agent.dims.obs)), np.zeros((64, agent.dims.goal))
-    played = {name: play(obs, goal) for name, play in exploration_damage.ways_to_play(agent, 0).items()}
+    played = {name: play(obs, goal) for name, play in exploration_damage.ways_to_play(agent, 0, None).items()}
     for name in names[1:]:
         assert not np.allclose(played[name], played["noise-free"]), name
         assert np.abs(played[name]).max() <= agent.config.max_u
