@@ -118,14 +118,12 @@ def sample_her_transitions(
 
 
 def concatenate_transitions(first: TransitionBatch, second: TransitionBatch) -> TransitionBatch:
-    """Rows of first, then rows of second."""
+    """Rows of first, then rows of second (steps stays None where both are one-step batches)."""
     if first.steps is None and second.steps is None:
-        return TransitionBatch(
-            *(np.concatenate(pair, axis=0) for pair in zip(first[:-1], second[:-1], strict=True))
-        )
-    return TransitionBatch(
-        *(np.concatenate(pair, axis=0) for pair in zip(_with_steps(first), _with_steps(second), strict=True))
-    )
+        pairs = zip(first[:-1], second[:-1], strict=True)
+    else:
+        pairs = zip(_with_steps(first), _with_steps(second), strict=True)
+    return TransitionBatch(*(np.concatenate(pair, axis=0) for pair in pairs))
 
 
 def _with_steps(batch: TransitionBatch) -> TransitionBatch:
