@@ -36,10 +36,12 @@ step() {  # step SWEEP_FILE [EVALUATE_RUNS_OPTION ...] -- [--only FIELD=VALUE ..
 headline=(--method ddpg-demo-her --last --select)
 step experiments/ablation-v2.toml "${headline[@]}" -- --only method=ddpg-demo-her --only seed=0,1
 step experiments/ablation-v2.toml "${headline[@]}" -- --only method=ddpg-demo-her --only seed=2
-# 3. The v2 ablation's other methods.
+# 3. Without the random actions that spoil DiagonalFold-v2's training folds (docs/results-v2.md).
+step experiments/exploration-v2.toml "${headline[@]}" --
+# 4. The v2 ablation's other methods.
 step experiments/ablation-v2.toml --
-# 4. The v2 observation study (4 and 12 points; its 8-point runs are the ablation's).
+# 5. The v2 observation study (4 and 12 points; its 8-point runs are the ablation's).
 step experiments/observation-v2.toml --
-# 5. Placing (unchanged in v2): the v1 ablation and observation study.
+# 6. Placing (unchanged in v2): the v1 ablation and observation study.
 step experiments/ablation.toml -- --only task=place-on-table
 step experiments/observation.toml -- --only task=place-on-table

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from dynacloth.experiments.curves import GROUP_FIELDS, RunCurve, group_curves
+from dynacloth.experiments.curves import RunCurve, check_group_by, group_curves
 
 Statistic = Callable[[np.ndarray], np.ndarray]
 """Maps scores of shape (..., n_runs) to one value per leading index."""
@@ -102,10 +102,9 @@ def aggregate(
     confidence: float = 0.95,
     seed: int = 0,
 ) -> list[AggregateRow]:
-    """Per value of ``group_by`` (``method`` or ``observed_points``), in first-seen order: the mean and
-    IQM of the runs' scores over all tasks, each with a stratified-bootstrap interval."""
-    if group_by not in GROUP_FIELDS:
-        raise ValueError(f"group_by: must be one of {list(GROUP_FIELDS)}, got {group_by!r}")
+    """Per value of ``group_by`` (``method``, ``observed_points`` or a DDPGConfig field), in first-seen
+    order: the mean and IQM of the runs' scores over all tasks, each with a stratified-bootstrap interval."""
+    check_group_by(group_by)
     if not runs:
         raise ValueError("aggregate: no runs given")
     by_label: dict[str, list] = {}

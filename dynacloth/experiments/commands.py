@@ -11,7 +11,7 @@ from typing import Any
 
 from dynacloth.demos.randomisation import MODES
 from dynacloth.envs.registration import task_entry
-from dynacloth.experiments.curves import GROUP_FIELDS, group_curves, read_runs
+from dynacloth.experiments.curves import GROUP_BY_HELP, group_by_argument, group_curves, read_runs
 from dynacloth.experiments.table1 import (
     CELLS_IN_PROGRESS,
     CHUNK_EPISODES,
@@ -142,7 +142,7 @@ def add_plot_parser(subparsers: Any) -> argparse.ArgumentParser:
     parser.add_argument("runs", nargs="+", type=Path, help="run directories or folders holding them")
     parser.add_argument("--out", type=Path, default=Path("figures"))
     parser.add_argument("--name", default="learning_curves", help="file name stem of the outputs")
-    parser.add_argument("--group-by", choices=GROUP_FIELDS, default="method")
+    parser.add_argument("--group-by", type=group_by_argument, default="method", help=GROUP_BY_HELP)
     parser.add_argument("--title", default="")
     parser.set_defaults(func=run_plot_command)
     return parser

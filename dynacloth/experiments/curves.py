@@ -6,18 +6,23 @@ on other machines or by older versions.
 
 from __future__ import annotations
 
+import argparse
+import dataclasses
 import json
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
+from dynacloth.agents.config import DDPGConfig
 from dynacloth.experiments.sweep.status import read_status
 from dynacloth.training.logger import PROGRESS_FILE, read_progress
-from dynacloth.training.run_info import current_config
+from dynacloth.training.run_info import FIELDS_ADDED_LATER, current_config
 
+CONFIG_FIELDS = {spec.name: spec for spec in dataclasses.fields(DDPGConfig)}
 GROUP_FIELDS: tuple[str, ...] = ("method", "observed_points")
+"""The grouping fields with labels of their own; any other DDPGConfig field (``random_eps``) groups too."""
 SUCCESS_COLUMN = "test/success_rate"
 
 
@@ -37,6 +42,8 @@ class RunCurve:
     planned_epochs: int | None = None
     """The run's configured n_epochs (None if params.json does not say); more than len(epochs) while
     the run is unfinished."""
+    config: dict = field(default_factory=dict)
+    """Its DDPGConfig as params.json records it, with the values older runs ran fields added later with."""
 
     @property
     def finished(self) -> bool:
@@ -85,6 +92,7 @@ def read_run(run_dir: str | Path) -> RunCurve:
         wall_seconds=float(sum(row.get("time/epoch_s", 0.0) for row in rows)),
         cpu_seconds=_total_cpu_seconds(rows),
         planned_epochs=_planned_epochs(run_dir, current_config(params)),
+        config={**FIELDS_ADDED_LATER, **current_config(params)},
     )
 
 
@@ -131,15 +139,44 @@ def read_runs(paths: list[str | Path]) -> tuple[list[RunCurve], list[str]]:
     return runs, skipped
 
 
+def check_group_by(group_by: str) -> str:
+    """group_by itself if runs can be grouped by it (GROUP_FIELDS or a DDPGConfig field other than the
+    seed, as a group holds one setting's seeds), else ValueError."""
+    if group_by not in GROUP_FIELDS and (group_by not in CONFIG_FIELDS or group_by == "seed"):
+        raise ValueError(
+            f"group_by: must be one of {list(GROUP_FIELDS)} or a DDPGConfig field other than seed "
+            f"(e.g. random_eps), got {group_by!r}"
+        )
+    return group_by
+
+
+GROUP_BY_HELP = "method (default), observed_points, or any DDPGConfig field, e.g. random_eps"
+
+
+def group_by_argument(text: str) -> str:
+    """argparse type of --group-by: an argparse error naming the choices for a field runs lack."""
+    try:
+        return check_group_by(text)
+    except ValueError as error:
+        raise argparse.ArgumentTypeError(str(error)) from error
+
+
+def group_label(run: RunCurve, group_by: str) -> str:
+    """The label of run's group: ``ddpg-her``, ``8 points``, or ``random_eps=0.0`` for a config field."""
+    if group_by == "method":
+        return run.method
+    if group_by == "observed_points":
+        return f"{run.observed_points} points"
+    value = run.config.get(group_by, CONFIG_FIELDS[group_by].default)
+    return f"{group_by}={value}"
+
+
 def group_curves(runs: list[RunCurve], group_by: str = "method") -> list[CurveGroup]:
-    """Runs grouped by task and ``group_by`` (``method`` or ``observed_points``), in first-seen order."""
-    if group_by not in GROUP_FIELDS:
-        raise ValueError(f"group_by: must be one of {list(GROUP_FIELDS)}, got {group_by!r}")
+    """Runs grouped by task and ``group_by`` (see check_group_by), in first-seen order."""
+    check_group_by(group_by)
     keyed: dict[tuple[str, str], list[RunCurve]] = {}
     for run in runs:
-        value = getattr(run, group_by)
-        label = f"{value} points" if group_by == "observed_points" else str(value)
-        keyed.setdefault((run.env_id, label), []).append(run)
+        keyed.setdefault((run.env_id, group_label(run, group_by)), []).append(run)
     groups = []
     for (env_id, label), members in keyed.items():
         members.sort(key=lambda run: run.seed)

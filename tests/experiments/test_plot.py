@@ -77,6 +77,29 @@ def test_group_by_observed_points(tmp_path):
     assert [g.label for g in groups] == ["4 points", "8 points"]
 
 
+def test_group_by_a_config_field_reads_params_and_the_defaults_of_older_runs(tmp_path, capsys):
+    for seed, random_eps in enumerate((0.0, 0.1, 0.0)):
+        run = fake_run(
+            tmp_path / f"s{seed}", "dynacloth/DiagonalFold-v2", "ddpg-demo-her", seed, [0.1 * seed]
+        )
+        params = json.loads((run / "params.json").read_text())
+        params["config"]["random_eps"] = random_eps
+        (run / "params.json").write_text(json.dumps(params))
+    fake_run(tmp_path / "old", "dynacloth/DiagonalFold-v2", "ddpg-demo-her", 3, [0.5])
+    runs = [read_run(p) for p in find_runs([tmp_path])]
+    by_noise = group_curves(runs, group_by="random_eps")
+    # The old run's params.json has no random_eps: it ran with the default, 0.1.
+    assert {g.label: [r.seed for r in g.runs] for g in by_noise} == {
+        "random_eps=0.0": [0, 2],
+        "random_eps=0.1": [1, 3],
+    }
+    assert {g.label: [r.seed for r in g.runs] for g in group_curves(runs, group_by="n_step")} == {
+        "n_step=1": [0, 1, 2, 3]
+    }
+    assert main(["plot", str(tmp_path), "--out", str(tmp_path / "fig"), "--group-by", "random_eps"]) == 0
+    assert "random_eps=0.0" in capsys.readouterr().out
+
+
 def test_folders_without_runs_are_refused(tmp_path, capsys):
     (tmp_path / "empty").mkdir()
     assert main(["plot", str(tmp_path / "empty"), "--out", str(tmp_path / "fig")]) == 2

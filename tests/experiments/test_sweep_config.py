@@ -185,6 +185,7 @@ def test_demo_paths_are_relative_to_the_sweep_file(tmp_path):
         ("observation.toml", 18, {"ddpg-demo-her"}, {4, 12}, {"v1"}),
         ("ablation-v2.toml", 24, {"ddpg", "ddpg-her", "ddpg-demo", "ddpg-demo-her"}, {8}, {"v2"}),
         ("observation-v2.toml", 12, {"ddpg-demo-her"}, {4, 12}, {"v2"}),
+        ("exploration-v2.toml", 3, {"ddpg-demo-her"}, {8}, {"v2"}),
         ("smoke.toml", 2, {"ddpg-her", "ddpg-demo-her"}, {8}, {"v2"}),
     ],
 )
@@ -198,3 +199,4 @@ def test_the_shipped_studies_expand_as_described(tmp_path, file, runs, methods, 
     assert {spec.config.n_epochs for spec in specs} == ({1} if file == "smoke.toml" else {50})
     collectors = {(spec.task, spec.config.n_collectors) for spec in specs}
     assert collectors == {(task, 2 if task == "place-on-table" else 1) for task in sweep.tasks}
+    assert {spec.config.random_eps for spec in specs} == ({0.0} if file == "exploration-v2.toml" else {0.1})

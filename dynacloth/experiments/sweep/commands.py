@@ -15,7 +15,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from dynacloth.experiments.curves import GROUP_FIELDS, read_runs
+from dynacloth.experiments.curves import GROUP_BY_HELP, group_by_argument, read_runs
 
 DEFAULT_SWEEP_OUT = Path("runs/sweeps")
 
@@ -160,7 +160,7 @@ def add_aggregate_parser(subparsers: Any) -> argparse.ArgumentParser:
         "percentile intervals of a bootstrap that resamples runs within each task.",
     )
     parser.add_argument("runs", nargs="+", type=Path, help="run directories or folders holding them")
-    parser.add_argument("--group-by", choices=GROUP_FIELDS, default="method")
+    parser.add_argument("--group-by", type=group_by_argument, default="method", help=GROUP_BY_HELP)
     parser.add_argument(
         "--last-k", type=int, default=1, help="score = mean test success of the last k epochs"
     )
