@@ -6,8 +6,9 @@ evaluations.json, and skip what is recorded already (so running it again after a
 For each finished run (all its planned epochs, as `dynacloth report` counts them): its best policy on
 --episodes fresh episodes from --seed (the README's 100 from seed 500); with --last its last policy
 too; with --select, `dynacloth select` first (its last epoch and the other best-tested epochs on
-validation episodes) and then the selected policy on the same fresh episodes. --method keeps only
-runs of that method.
+validation episodes) and then the selected policy on the same fresh episodes (or, when it is a copy of
+a policy file measured already, that file's figure, marked ``same_file_as``). --method keeps only runs
+of that method.
 """
 
 from __future__ import annotations
@@ -18,27 +19,59 @@ from pathlib import Path
 from dynacloth.experiments.curves import find_runs, read_run
 from dynacloth.training.checkpoint import load_torch_file
 from dynacloth.training.evaluate import POLICY_NAMES, evaluate
-from dynacloth.training.evaluation_log import action_noise_of, read_evaluations, record_evaluation
-from dynacloth.training.select import DEFAULT_CANDIDATES, DEFAULT_EPISODES, select_policy
+from dynacloth.training.evaluation_log import (
+    action_noise_of,
+    read_evaluations,
+    record_entry,
+    record_evaluation,
+)
+from dynacloth.training.select import DEFAULT_CANDIDATES, DEFAULT_EPISODES, file_sha256, select_policy
 
 
-def recorded(run: Path, policy: str, episodes: int, seed: int) -> bool:
-    """Whether the run's evaluations.json holds this noise-free measurement of the policy's file as it is."""
+def recorded(run: Path, policy: str, episodes: int, seed: int) -> dict | None:
+    """The run's evaluations.json entry of this noise-free measurement of the policy's file as it is, or
+    None."""
     path = run / POLICY_NAMES[policy][0]
     if not path.is_file():
-        return False
+        return None
     epoch = int(load_torch_file(path)["epoch"])
-    return any(
-        (e["policy"], e["policy_epoch"], e["episodes"], e["seed"], action_noise_of(e))
-        == (path.name, epoch, episodes, seed, 0.0)
-        for e in read_evaluations(run)
+    return next(
+        (
+            e
+            for e in read_evaluations(run)
+            if (e["policy"], e["policy_epoch"], e["episodes"], e["seed"], action_noise_of(e))
+            == (path.name, epoch, episodes, seed, 0.0)
+        ),
+        None,
     )
+
+
+def same_file_measured(run: Path, policy: str, episodes: int, seed: int) -> dict | None:
+    """The recorded measurement of another of the run's policy files with the same bytes (the selected
+    policy is a copy of one of the epochs, often the best or the last), or None. Evaluation is
+    deterministic, so playing the copy again would only repeat that figure."""
+    digest = file_sha256(run / POLICY_NAMES[policy][0])
+    for other in POLICY_NAMES:
+        path = run / POLICY_NAMES[other][0]
+        if other != policy and path.is_file() and file_sha256(path) == digest:
+            entry = recorded(run, other, episodes, seed)
+            if entry is not None:
+                return entry
+    return None
 
 
 def evaluate_run(run: Path, policies: list[str], episodes: int, seed: int, n_envs: int) -> None:
     for policy in policies:
-        if recorded(run, policy, episodes, seed):
+        if recorded(run, policy, episodes, seed) is not None:
             print(f"{run}: {policy} policy already evaluated")
+            continue
+        if not (run / POLICY_NAMES[policy][0]).is_file():
+            print(f"{run}: no {policy} policy")
+            continue
+        twin = same_file_measured(run, policy, episodes, seed)
+        if twin is not None:
+            record_entry(run, {**twin, "policy": POLICY_NAMES[policy][0], "same_file_as": twin["policy"]})
+            print(f"{run}: {policy} policy is {twin['policy']}: {twin['success_rate']:.2f}, as measured")
             continue
         result = evaluate(run, episodes, policy=policy, seed=seed, n_envs=n_envs)
         record_evaluation(run, result)

@@ -41,7 +41,6 @@ def read_evaluations(run_dir: str | os.PathLike[str]) -> list[dict[str, Any]]:
 def record_evaluation(run_dir: str | os.PathLike[str], result: EvalResult) -> Path:
     """Add (or replace) the entry of evaluate()'s result in the run's evaluations.json, written
     atomically."""
-    path = Path(run_dir) / EVALUATIONS_FILE
     entry = {
         "policy": result.policy_file.name,
         "policy_epoch": int(result.policy_epoch),
@@ -55,8 +54,16 @@ def record_evaluation(run_dir: str | os.PathLike[str], result: EvalResult) -> Pa
         "time": datetime.now(timezone.utc).isoformat(timespec="seconds"),
         "dynacloth": package_version("dynacloth"),
     }
+    return record_entry(run_dir, entry)
+
+
+def record_entry(run_dir: str | os.PathLike[str], entry: dict[str, Any]) -> Path:
+    """Add (or replace) one entry, with at least the KEY fields, in the run's evaluations.json, written
+    atomically."""
     kept = [e for e in read_evaluations(run_dir) if _measurement(e) != _measurement(entry)]
-    return write_text_atomically(path, json.dumps([*kept, entry], indent=2) + "\n")
+    return write_text_atomically(
+        Path(run_dir) / EVALUATIONS_FILE, json.dumps([*kept, entry], indent=2) + "\n"
+    )
 
 
 def _anchor_fields(result: EvalResult) -> dict[str, Any]:

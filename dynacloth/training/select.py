@@ -91,6 +91,11 @@ def candidates(run_dir: str | os.PathLike[str], count: int = DEFAULT_CANDIDATES)
     return sorted([last, *others[: count - 1]], key=lambda c: c.epoch)
 
 
+def file_sha256(path: Path) -> str:
+    """The hex sha256 of a file's bytes: which policy a score belongs to, whatever the file is called."""
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
 def select_policy(
     run_dir: str | os.PathLike[str],
     count: int = DEFAULT_CANDIDATES,
@@ -110,7 +115,7 @@ def select_policy(
     known = {(e["epoch"], e["sha256"]): e for e in _read_scores(run_dir, episodes, seed)}
     scores: list[dict[str, Any]] = []
     for candidate in chosen_from:
-        digest = hashlib.sha256(candidate.policy_file.read_bytes()).hexdigest()
+        digest = file_sha256(candidate.policy_file)
         entry = known.get((candidate.epoch, digest))
         if entry is None:
             result = evaluate(

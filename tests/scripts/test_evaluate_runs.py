@@ -34,6 +34,11 @@ def test_finished_runs_are_evaluated_once(tmp_path, monkeypatch, capsys):
         ("last_policy.pt", 4, 500),
         ("selected_policy.pt", 4, 500),
     ]
+    # The selected policy is a copy of one of the epochs, here the best or the last: its figure is theirs,
+    # not played again.
+    best, last, selected = entries
+    twin = {"best_policy.pt": best, "last_policy.pt": last}[selected["same_file_as"]]
+    assert selected["success_rate"] == twin["success_rate"] and selected["time"] == twin["time"]
     assert not (runs / "cut" / "evaluations.json").exists()
     assert "cut: skipped (unfinished)" in capsys.readouterr().out
 
