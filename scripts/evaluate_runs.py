@@ -20,7 +20,7 @@ from dynacloth.experiments.curves import find_runs, read_run
 from dynacloth.training.checkpoint import load_torch_file
 from dynacloth.training.evaluate import POLICY_NAMES, evaluate
 from dynacloth.training.evaluation_log import (
-    action_noise_of,
+    measurement,
     read_evaluations,
     record_entry,
     record_evaluation,
@@ -35,15 +35,8 @@ def recorded(run: Path, policy: str, episodes: int, seed: int) -> dict | None:
     if not path.is_file():
         return None
     epoch = int(load_torch_file(path)["epoch"])
-    return next(
-        (
-            e
-            for e in read_evaluations(run)
-            if (e["policy"], e["policy_epoch"], e["episodes"], e["seed"], action_noise_of(e))
-            == (path.name, epoch, episodes, seed, 0.0)
-        ),
-        None,
-    )
+    wanted = (path.name, epoch, episodes, seed, 0.0)
+    return next((e for e in read_evaluations(run) if measurement(e) == wanted), None)
 
 
 def same_file_measured(run: Path, policy: str, episodes: int, seed: int) -> dict | None:

@@ -60,7 +60,7 @@ def record_evaluation(run_dir: str | os.PathLike[str], result: EvalResult) -> Pa
 def record_entry(run_dir: str | os.PathLike[str], entry: dict[str, Any]) -> Path:
     """Add (or replace) one entry, with at least the KEY fields, in the run's evaluations.json, written
     atomically."""
-    kept = [e for e in read_evaluations(run_dir) if _measurement(e) != _measurement(entry)]
+    kept = [e for e in read_evaluations(run_dir) if measurement(e) != measurement(entry)]
     return write_text_atomically(
         Path(run_dir) / EVALUATIONS_FILE, json.dumps([*kept, entry], indent=2) + "\n"
     )
@@ -85,11 +85,12 @@ def action_noise_of(entry: dict[str, Any]) -> float:
 def merged_evaluations(older: list[dict[str, Any]], newer: list[dict[str, Any]]) -> list[dict[str, Any]]:
     """Two records of one run's evaluations as one: older's entries that newer does not measure again,
     then newer's."""
-    measured = {_measurement(e) for e in newer}
-    return [e for e in older if _measurement(e) not in measured] + newer
+    measured = {measurement(e) for e in newer}
+    return [e for e in older if measurement(e) not in measured] + newer
 
 
-def _measurement(entry: dict[str, Any]) -> tuple[Any, ...]:
+def measurement(entry: dict[str, Any]) -> tuple[Any, ...]:
+    """What an entry measured: (policy file, its epoch, episodes, seed, action noise); one entry each."""
     return (*(entry[k] for k in KEY), action_noise_of(entry))
 
 
