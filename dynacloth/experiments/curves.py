@@ -78,7 +78,7 @@ def read_run(run_dir: str | Path) -> RunCurve:
         raise ValueError(f"{progress_path}: no epochs logged yet")
     if SUCCESS_COLUMN not in rows[0]:
         raise ValueError(f"{progress_path}: no {SUCCESS_COLUMN!r} column")
-    config = params["config"]
+    config = current_config(params)
     points = params.get("env_kwargs", {}).get("observed_points")
     return RunCurve(
         run_dir=run_dir,
@@ -91,8 +91,8 @@ def read_run(run_dir: str | Path) -> RunCurve:
         env_steps=np.array([row.get("total/env_steps", math.nan) for row in rows]),
         wall_seconds=float(sum(row.get("time/epoch_s", 0.0) for row in rows)),
         cpu_seconds=_total_cpu_seconds(rows),
-        planned_epochs=_planned_epochs(run_dir, current_config(params)),
-        config={**FIELDS_ADDED_LATER, **current_config(params)},
+        planned_epochs=_planned_epochs(run_dir, config),
+        config={**FIELDS_ADDED_LATER, **config},
     )
 
 
@@ -150,7 +150,7 @@ def check_group_by(group_by: str) -> str:
     return group_by
 
 
-GROUP_BY_HELP = "method (default), observed_points, or any DDPGConfig field, e.g. random_eps"
+GROUP_BY_HELP = "method (default), observed_points, or a DDPGConfig field other than seed, e.g. random_eps"
 
 
 def group_by_argument(text: str) -> str:
