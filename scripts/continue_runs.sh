@@ -5,7 +5,9 @@
 # runs also the last and the `dynacloth select`ed one), and copy its small files (with its last
 # policy) into results/sweeps (commit them). Every step skips finished runs (here or under
 # results/sweeps) and resumes unfinished ones from their checkpoints, and the evaluations skip what is
-# recorded, so running this again continues where a killed one stopped.
+# recorded, so running this again continues where a killed one stopped. Runs parked in results/parked
+# (scripts/park_runs.py, for a machine that will not outlive a run) are restored into runs/sweeps first;
+# a finished run's parked copy is removed.
 #
 #   bash scripts/continue_runs.sh            # everything, in order
 #   bash scripts/continue_runs.sh --dry-run  # each step's runs and their state; trains nothing
@@ -29,8 +31,13 @@ step() {  # step SWEEP_FILE [EVALUATE_RUNS_OPTION ...] -- [--only FIELD=VALUE ..
   if [[ " ${extra[*]} " != *" --dry-run "* && -d runs/sweeps/$name ]]; then
     "$python" scripts/evaluate_runs.py "runs/sweeps/$name" "${evaluation[@]}"
     "$python" scripts/keep_runs.py "runs/sweeps/$name" "results/sweeps/$name" --finished --last
+    "$python" scripts/park_runs.py park "runs/sweeps/$name" "results/parked/$name"
   fi
 }
+
+if [[ " ${extra[*]} " != *" --dry-run "* ]]; then
+  "$python" scripts/park_runs.py restore results/parked runs/sweeps
+fi
 
 # 1-2. The headline: ddpg-demo-her on both v2 folding tasks, seeds 0 and 1, then seed 2.
 headline=(--method ddpg-demo-her --last --select)
