@@ -9,7 +9,7 @@ import pytest
 import torch
 
 from dynacloth.training.checkpoint import load_torch_file
-from dynacloth.training.parking import park_run, parked_epoch, restore_run
+from dynacloth.training.parking import park_run, parked_epoch, read_episodes, restore_run, write_episodes
 from dynacloth.training.select import candidates
 from dynacloth.training.train import train
 from tests.toy_goal_env import record_demos, register_toy_env, tiny_config
@@ -110,13 +110,25 @@ def test_parking_keeps_every_epoch_policy_that_selection_may_still_choose(tmp_pa
 
 
 def test_a_parked_copy_missing_episodes_is_an_error(tmp_path, demos):
-    train(ENV_ID, config(2), tmp_path / "a", demos=demos, progress_bar=False)
+    train(ENV_ID, config(1), tmp_path / "a", demos=demos, progress_bar=False)
     park_run(tmp_path / "a", tmp_path / "parked")
-    (episodes,) = (tmp_path / "parked" / "checkpoint").glob("episodes_*.npz")
-    with np.load(episodes) as parked:
-        arrays = {key: parked[key][:3] for key in parked.files}
-    episodes.unlink()
-    np.savez(tmp_path / "parked" / "checkpoint" / "episodes_000000-000003.npz", **arrays)
-    with pytest.raises(ValueError, match="holds 3 episodes, the checkpoint 12"):
+    train(ENV_ID, config(2), tmp_path / "a", resume=True, progress_bar=False)
+    park_run(tmp_path / "a", tmp_path / "parked")
+    (tmp_path / "parked" / "checkpoint" / "episodes_000000-000006.npz").unlink()  # lost on the way
+
+    with pytest.raises(ValueError, match="episodes 0-6 are missing"):
         restore_run(tmp_path / "parked", tmp_path / "b")
     assert not (tmp_path / "b" / "checkpoint.pt").exists()
+
+
+def test_packed_episodes_come_back_bit_for_bit(tmp_path):
+    rng = np.random.default_rng(0)
+    arrays = {
+        "obs": rng.normal(size=(3, 5, 7)).astype(np.float32),
+        "is_success": (rng.random((3, 4)) < 0.5).astype(np.float32),
+    }
+    arrays["obs"][0, 0, :3] = [np.nan, -0.0, np.inf]
+    write_episodes(tmp_path / "episodes.npz", arrays)
+    back = read_episodes(tmp_path / "episodes.npz")
+    for key, array in arrays.items():
+        assert back[key].tobytes() == array.tobytes() and back[key].shape == array.shape, key
