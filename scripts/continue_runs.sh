@@ -43,12 +43,15 @@ fi
 headline=(--method ddpg-demo-her --last --select)
 step experiments/ablation-v2.toml "${headline[@]}" -- --only method=ddpg-demo-her --only seed=0,1
 step experiments/ablation-v2.toml "${headline[@]}" -- --only method=ddpg-demo-her --only seed=2
-# 3. Without the random actions that spoil DiagonalFold-v2's training folds (docs/results-v2.md).
+# 3. Without the grip in the action penalty: DiagonalFold-v2's policies let go of the corner on the
+#    goal and the fold pushes it off (docs/results-v2.md).
+step experiments/grip-v2.toml "${headline[@]}" --
+# 4. Without the random actions that spoil DiagonalFold-v2's training folds (docs/results-v2.md).
 step experiments/exploration-v2.toml "${headline[@]}" --
-# 4. The v2 ablation's other methods.
+# 5. The v2 ablation's other methods.
 step experiments/ablation-v2.toml --
-# 5. The v2 observation study (4 and 12 points; its 8-point runs are the ablation's).
+# 6. The v2 observation study (4 and 12 points; its 8-point runs are the ablation's).
 step experiments/observation-v2.toml --
-# 6. Placing (unchanged in v2): the v1 ablation and observation study.
+# 7. Placing (unchanged in v2): the v1 ablation and observation study.
 step experiments/ablation.toml -- --only task=place-on-table
 step experiments/observation.toml -- --only task=place-on-table

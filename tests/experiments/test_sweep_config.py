@@ -186,6 +186,7 @@ def test_demo_paths_are_relative_to_the_sweep_file(tmp_path):
         ("ablation-v2.toml", 24, {"ddpg", "ddpg-her", "ddpg-demo", "ddpg-demo-her"}, {8}, {"v2"}),
         ("observation-v2.toml", 12, {"ddpg-demo-her"}, {4, 12}, {"v2"}),
         ("exploration-v2.toml", 3, {"ddpg-demo-her"}, {8}, {"v2"}),
+        ("grip-v2.toml", 3, {"ddpg-demo-her"}, {8}, {"v2"}),
         ("smoke.toml", 2, {"ddpg-her", "ddpg-demo-her"}, {8}, {"v2"}),
     ],
 )
@@ -200,3 +201,4 @@ def test_the_shipped_studies_expand_as_described(tmp_path, file, runs, methods, 
     collectors = {(spec.task, spec.config.n_collectors) for spec in specs}
     assert collectors == {(task, 2 if task == "place-on-table" else 1) for task in sweep.tasks}
     assert {spec.config.random_eps for spec in specs} == ({0.0} if file == "exploration-v2.toml" else {0.1})
+    assert {spec.config.penalise_grip for spec in specs} == {file != "grip-v2.toml"}
