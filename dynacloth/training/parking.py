@@ -173,6 +173,11 @@ def park_run(run_dir: Path, parked_dir: Path, candidate_count: int = DEFAULT_CAN
         if (run_dir / name).is_file():
             _copy_atomically(run_dir / name, parked_dir / name)
             new_files.append(parked_dir / name)
+    # A run parked while it trains may be appending a row: keep whole rows only (a resume drops rows
+    # past its checkpoint anyway).
+    if (parked_dir / PROGRESS_FILE).is_file():
+        progress = (parked_dir / PROGRESS_FILE).read_bytes()
+        (parked_dir / PROGRESS_FILE).write_bytes(progress[: progress.rfind(b"\n") + 1])
     wanted = {path.name for path in kept_epoch_policies(run_dir, candidate_count)}
     policies = parked_dir / EPOCH_POLICIES_DIR
     policies.mkdir(exist_ok=True)

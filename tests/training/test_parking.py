@@ -32,6 +32,8 @@ def test_a_parked_run_restored_elsewhere_resumes_exactly(tmp_path, demos):
     train(ENV_ID, config(1), tmp_path / "a", demos=demos, progress_bar=False)
     first = park_run(tmp_path / "a", tmp_path / "parked")
     train(ENV_ID, config(2), tmp_path / "a", resume=True, progress_bar=False)
+    with open(tmp_path / "a" / "progress.csv", "a") as handle:
+        handle.write("2,0.5,0.")  # parked while the next epoch's row was being written
     second = park_run(tmp_path / "a", tmp_path / "parked")
 
     episode_files = sorted(path.name for path in (tmp_path / "parked" / "checkpoint").glob("episodes_*"))
