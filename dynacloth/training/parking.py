@@ -34,7 +34,12 @@ from dynacloth.training.checkpoint import (
     load_torch_file,
 )
 from dynacloth.training.logger import PROGRESS_FILE
-from dynacloth.training.select import DEFAULT_CANDIDATES, candidates
+from dynacloth.training.select import (
+    DEFAULT_CANDIDATES,
+    policy_files_by_epoch,
+    ranked_candidates,
+    tested_epochs,
+)
 
 PARKED_CHECKPOINT_DIR = "checkpoint"
 STATE_FILE = "state.pt"
@@ -120,16 +125,14 @@ def _run_identity(folder: Path) -> tuple[Any, ...] | None:
     return params.get("started"), params.get("env_id"), json.dumps(params.get("config"), sort_keys=True)
 
 
-def kept_epoch_policies(run_dir: Path, count: int = DEFAULT_CANDIDATES) -> list[Path]:
-    """The epoch policies that select_policy(count) may still choose once the run has finished: the
-    count - 1 best-tested epochs so far (an epoch outside them now stays outside, since later epochs
-    only add rivals) and the last tested one, which selection always plays if the run ends here."""
-    if not (run_dir / PROGRESS_FILE).is_file():
+def kept_epoch_policies(run_dir: Path, progress_file: Path, count: int = DEFAULT_CANDIDATES) -> list[Path]:
+    """The epoch policies that select_policy(count) may still choose once the run has finished, by the
+    tested epochs of progress_file: the count - 1 best-tested epochs so far (an epoch outside them now
+    stays outside, since later epochs only add rivals) and the last tested one, which selection always
+    plays if the run ends here."""
+    if not progress_file.is_file():
         return []
-    try:
-        chosen = candidates(run_dir, count)
-    except FileNotFoundError:
-        return []
+    chosen = ranked_candidates(tested_epochs(progress_file), policy_files_by_epoch(run_dir), count)
     return [c.policy_file for c in chosen if c.policy_file.parent.name == EPOCH_POLICIES_DIR]
 
 
@@ -178,7 +181,7 @@ def park_run(run_dir: Path, parked_dir: Path, candidate_count: int = DEFAULT_CAN
     if (parked_dir / PROGRESS_FILE).is_file():
         progress = (parked_dir / PROGRESS_FILE).read_bytes()
         (parked_dir / PROGRESS_FILE).write_bytes(progress[: progress.rfind(b"\n") + 1])
-    wanted = {path.name for path in kept_epoch_policies(run_dir, candidate_count)}
+    wanted = {path.name for path in kept_epoch_policies(run_dir, parked_dir / PROGRESS_FILE, candidate_count)}
     policies = parked_dir / EPOCH_POLICIES_DIR
     policies.mkdir(exist_ok=True)
     for path in policies.glob("epoch_*.pt"):

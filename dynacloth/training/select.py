@@ -75,15 +75,27 @@ def candidates(run_dir: str | os.PathLike[str], count: int = DEFAULT_CANDIDATES)
         raise ValueError(f"candidates must be at least 1, got {count}")
     if not (run_dir / PROGRESS_FILE).is_file():
         raise FileNotFoundError(f"{run_dir} holds no {PROGRESS_FILE}: has it finished an epoch?")
-    tested = {
+    chosen = ranked_candidates(tested_epochs(run_dir / PROGRESS_FILE), policy_files_by_epoch(run_dir), count)
+    if not chosen:
+        raise FileNotFoundError(f"{run_dir} holds no policy of a tested epoch")
+    return chosen
+
+
+def tested_epochs(progress_file: Path) -> dict[int, float]:
+    """Each tested epoch's test success in a progress.csv."""
+    return {
         int(row["epoch"]): row["test/success_rate"]
-        for row in read_progress(run_dir / PROGRESS_FILE)
+        for row in read_progress(progress_file)
         if not math.isnan(row["test/success_rate"])
     }
-    files = policy_files_by_epoch(run_dir)
+
+
+def ranked_candidates(tested: dict[int, float], files: dict[int, Path], count: int) -> list[Candidate]:
+    """candidates() from the tested epochs' success and the policy files by epoch (none if no tested
+    epoch has a file)."""
     pool = [Candidate(epoch, files[epoch], rate) for epoch, rate in tested.items() if epoch in files]
     if not pool:
-        raise FileNotFoundError(f"{run_dir} holds no policy of a tested epoch")
+        return []
     last = max(pool, key=lambda c: c.epoch)
     others = sorted(
         (c for c in pool if c != last), key=lambda c: (c.test_success_rate, c.epoch), reverse=True
