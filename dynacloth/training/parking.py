@@ -2,11 +2,11 @@
 
 A run folder's checkpoint.pt holds the whole replay buffer, so it grows by every epoch's episodes and is
 rewritten whole at each epoch. A parked run splits it: ``checkpoint/state.pt`` holds everything but the
-buffer's arrays (networks, optimisers, generators, counters: a few MB), and the buffer's episodes lie in
-``checkpoint/episodes_A-B.npz`` files of slots [A, B), compressed losslessly. Until the buffer first
-fills, its slots are only ever appended to, so parking the run again writes one new episodes file for
-the slots filled since and leaves the earlier ones as they are: a repository that commits each parking
-holds each episode once.
+buffer's arrays (networks, optimisers, generators, counters: 6.9 MB with the paper's networks), and
+the buffer's episodes lie in ``checkpoint/episodes_A-B.npz`` files of slots [A, B), compressed
+losslessly. Until the buffer first fills, its slots are only ever appended to, so parking the run
+again writes one new episodes file for the slots filled since and leaves the earlier ones as they are:
+a repository that commits each parking holds each episode once.
 Besides the checkpoint, a parked run holds what a resume reads (params.json, progress.csv, demos.npz,
 the best and last policies) and the epoch policies that ``dynacloth select`` may still choose (see
 kept_epoch_policies). Restoring writes checkpoint.pt back, and ``dynacloth train --resume`` (or the
@@ -80,8 +80,8 @@ def _episode_files(checkpoint_dir: Path) -> list[tuple[int, int, Path]]:
 
 def _pack(array: np.ndarray) -> np.ndarray:
     """A float32 array of episodes, losslessly as lzma bytes: each dimension's values over time side by
-    side, split into byte planes, so that lzma finds the slowly changing exponent bytes (about 0.65 of
-    the raw size on cloth episodes, against 0.75 for plain zlib)."""
+    side, split into byte planes, so that lzma finds the slowly changing sign and exponent bytes (0.47
+    of the raw size on a SidewaysFold-v2 run's buffer: benchmarks/park_size.py)."""
     if array.dtype != np.float32:
         raise TypeError(f"parked episodes are float32, got {array.dtype}")
     by_dimension = np.moveaxis(array, -1, 0) if array.ndim == 3 else array
