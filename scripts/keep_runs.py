@@ -8,6 +8,10 @@ run folder under SOURCE, keeping the folder layout relative to SOURCE, so that `
 
     python scripts/keep_runs.py runs/speed results/diagonal-fold-v1 [--last] [--finished]
 
+A run that `dynacloth select` has not chosen from yet (no selection.json) also keeps its candidates'
+epoch policies (policies/epoch_*.pt: the last tested epoch and the best-tested ones), so that the
+selection can be made on the kept copy when the run folder is gone.
+
 Only runs that have finished an epoch (they hold progress.csv and best_policy.pt) are copied, and with
 --finished only those that have all their planned epochs (as `dynacloth report` counts them); each
 file is written through a temporary name, so an interrupted copy leaves no half-written file. A copy of
@@ -26,7 +30,9 @@ from pathlib import Path
 
 from dynacloth.experiments.curves import read_run
 from dynacloth.experiments.files import write_text_atomically
+from dynacloth.training.checkpoint import EPOCH_POLICIES_DIR
 from dynacloth.training.evaluation_log import EVALUATIONS_FILE, merged_evaluations, read_evaluations
+from dynacloth.training.select import SELECTION_FILE, candidates
 
 KEPT = (
     "params.json",
@@ -61,12 +67,23 @@ def keep(
             merged = merged_evaluations(read_evaluations(target), read_evaluations(run))
             write_text_atomically(target / name, json.dumps(merged, indent=2) + "\n")
         elif (run / name).is_file():
-            temporary = target / (name + ".tmp")
-            shutil.copyfile(run / name, temporary)
-            os.replace(temporary, target / name)
+            copy_atomically(run / name, target / name)
         elif another_run:
             (target / name).unlink(missing_ok=True)
+    if not (run / SELECTION_FILE).is_file() and (run / EPOCH_POLICIES_DIR).is_dir():
+        (target / EPOCH_POLICIES_DIR).mkdir(exist_ok=True)
+        for candidate in candidates(run):
+            if candidate.policy_file.parent.name == EPOCH_POLICIES_DIR:
+                copy_atomically(
+                    candidate.policy_file, target / EPOCH_POLICIES_DIR / candidate.policy_file.name
+                )
     return target
+
+
+def copy_atomically(source: Path, target: Path) -> None:
+    temporary = target.with_name(target.name + ".tmp")
+    shutil.copyfile(source, temporary)
+    os.replace(temporary, target)
 
 
 def started(run: Path) -> str | None:

@@ -1,12 +1,14 @@
 """scripts/keep_runs.py keeps what a figure needs, and the kept copy evaluates like the run."""
 
 import json
+import shutil
 import subprocess
 import sys
 from pathlib import Path
 
 from dynacloth.cli import main
 from dynacloth.training.evaluate import evaluate
+from dynacloth.training.select import candidates
 from dynacloth.training.train import train
 from tests.toy_goal_env import register_toy_env, tiny_config
 
@@ -90,3 +92,24 @@ def test_finished_keeps_only_runs_with_all_their_planned_epochs(tmp_path):
     assert "cut: skipped (not all its planned epochs)" in done.stdout
     assert (tmp_path / "results" / "done" / "progress.csv").is_file()
     assert not (tmp_path / "results" / "cut").exists()
+
+
+def test_a_run_not_yet_selected_keeps_the_candidates_and_is_selected_from_the_copy(tmp_path):
+    run = tmp_path / "runs" / "s0"
+    train(register_toy_env(), tiny_config(n_epochs=3, n_cycles=2), run, progress_bar=False)
+    wanted = sorted(c.policy_file.name for c in candidates(run, 2))
+
+    done = subprocess.run([sys.executable, str(SCRIPT), str(tmp_path / "runs"), str(tmp_path / "results")])
+
+    assert done.returncode == 0
+    kept = tmp_path / "results" / "s0"
+    assert sorted(path.name for path in (kept / "policies").iterdir()) == sorted(
+        c.policy_file.name for c in candidates(run)
+    )
+    shutil.rmtree(tmp_path / "runs")  # the machine is gone; the selection is made on the copy
+    assert [c.policy_file.name for c in candidates(kept, 2)] == wanted
+    assert (
+        main(["select", str(kept), "--candidates", "2", "--episodes", "2", "--envs", "1", "--no-progress"])
+        == 0
+    )
+    assert (kept / "selected_policy.pt").is_file()
