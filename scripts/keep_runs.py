@@ -24,12 +24,10 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import shutil
 from pathlib import Path
 
 from dynacloth.experiments.curves import read_run
-from dynacloth.experiments.files import write_text_atomically
+from dynacloth.experiments.files import copy_file_atomically, write_text_atomically
 from dynacloth.training.checkpoint import EPOCH_POLICIES_DIR
 from dynacloth.training.evaluation_log import EVALUATIONS_FILE, merged_evaluations, read_evaluations
 from dynacloth.training.select import SELECTION_FILE, candidates
@@ -67,23 +65,17 @@ def keep(
             merged = merged_evaluations(read_evaluations(target), read_evaluations(run))
             write_text_atomically(target / name, json.dumps(merged, indent=2) + "\n")
         elif (run / name).is_file():
-            copy_atomically(run / name, target / name)
+            copy_file_atomically(run / name, target / name)
         elif another_run:
             (target / name).unlink(missing_ok=True)
     if not (run / SELECTION_FILE).is_file() and (run / EPOCH_POLICIES_DIR).is_dir():
         (target / EPOCH_POLICIES_DIR).mkdir(exist_ok=True)
         for candidate in candidates(run):
             if candidate.policy_file.parent.name == EPOCH_POLICIES_DIR:
-                copy_atomically(
+                copy_file_atomically(
                     candidate.policy_file, target / EPOCH_POLICIES_DIR / candidate.policy_file.name
                 )
     return target
-
-
-def copy_atomically(source: Path, target: Path) -> None:
-    temporary = target.with_name(target.name + ".tmp")
-    shutil.copyfile(source, temporary)
-    os.replace(temporary, target)
 
 
 def started(run: Path) -> str | None:

@@ -25,6 +25,7 @@ from typing import Any, NamedTuple
 import numpy as np
 import torch
 
+from dynacloth.experiments.files import copy_file_atomically
 from dynacloth.training.checkpoint import (
     BEST_POLICY_FILE,
     CHECKPOINT_FILE,
@@ -110,12 +111,6 @@ def read_episodes(path: Path) -> dict[str, np.ndarray]:
         return {key: _unpack(stored[key], tuple(stored[f"{key}.shape"])) for key in keys}
 
 
-def _copy_atomically(source: Path, target: Path) -> None:
-    temporary = target.with_name(target.name + ".tmp")
-    shutil.copyfile(source, temporary)
-    os.replace(temporary, target)
-
-
 def _run_identity(folder: Path) -> tuple[Any, ...] | None:
     """Which run a folder holds: its params.json's start time (to the second), env and config."""
     path = folder / "params.json"
@@ -174,7 +169,7 @@ def park_run(run_dir: Path, parked_dir: Path, candidate_count: int = DEFAULT_CAN
 
     for name in RUN_FILES:
         if (run_dir / name).is_file():
-            _copy_atomically(run_dir / name, parked_dir / name)
+            copy_file_atomically(run_dir / name, parked_dir / name)
             new_files.append(parked_dir / name)
     # A run parked while it trains may be appending a row: keep whole rows only (a resume drops rows
     # past its checkpoint anyway).
@@ -190,7 +185,7 @@ def park_run(run_dir: Path, parked_dir: Path, candidate_count: int = DEFAULT_CAN
     for name in sorted(wanted):
         source, copy = run_dir / EPOCH_POLICIES_DIR / name, policies / name
         if not copy.is_file() or copy.read_bytes() != source.read_bytes():
-            _copy_atomically(source, copy)
+            copy_file_atomically(source, copy)
             new_files.append(copy)
     return Parked(int(state["epoch"]), size, new_files)
 
@@ -245,10 +240,10 @@ def restore_run(parked_dir: Path, run_dir: Path) -> bool:
     run_dir.mkdir(parents=True, exist_ok=True)
     (run_dir / EPOCH_POLICIES_DIR).mkdir(exist_ok=True)
     for path in (parked_dir / EPOCH_POLICIES_DIR).glob("epoch_*.pt"):
-        _copy_atomically(path, run_dir / EPOCH_POLICIES_DIR / path.name)
+        copy_file_atomically(path, run_dir / EPOCH_POLICIES_DIR / path.name)
     for name in RUN_FILES:
         if (parked_dir / name).is_file():
-            _copy_atomically(parked_dir / name, run_dir / name)
+            copy_file_atomically(parked_dir / name, run_dir / name)
     # The checkpoint goes last: a run folder with a checkpoint is complete.
     atomic_torch_save({**state, "buffer": {**buffer, "arrays": arrays}}, run_dir / CHECKPOINT_FILE)
     return True

@@ -17,11 +17,10 @@ import hashlib
 import json
 import math
 import os
-import shutil
 from pathlib import Path
 from typing import Any, NamedTuple
 
-from dynacloth.experiments.files import write_text_atomically
+from dynacloth.experiments.files import copy_file_atomically, write_text_atomically
 from dynacloth.training.checkpoint import (
     BEST_POLICY_FILE,
     EPOCH_POLICIES_DIR,
@@ -152,9 +151,7 @@ def select_policy(
         _write_selection(run_dir, episodes, seed, scores, chosen=None)
     best = max(scores, key=lambda e: (e["validation_success_rate"], e["test_success_rate"], e["epoch"]))
     chosen = next(c for c in chosen_from if c.epoch == best["epoch"])
-    temporary = run_dir / (SELECTED_POLICY_FILE + ".tmp")
-    shutil.copyfile(chosen.policy_file, temporary)
-    os.replace(temporary, run_dir / SELECTED_POLICY_FILE)
+    copy_file_atomically(chosen.policy_file, run_dir / SELECTED_POLICY_FILE)
     _write_selection(run_dir, episodes, seed, scores, chosen=chosen.epoch)
     return Selection(chosen, best["validation_success_rate"], scores, run_dir / SELECTED_POLICY_FILE)
 
