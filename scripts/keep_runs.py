@@ -8,7 +8,7 @@ run folder under SOURCE, keeping the folder layout relative to SOURCE, so that `
 
     python scripts/keep_runs.py runs/speed results/diagonal-fold-v1 [--last] [--finished]
 
-A run that `dynacloth select` has not chosen from yet (no selection.json) also keeps its candidates'
+A run that `dynacloth select` has not chosen from yet (no selected_policy.pt) also keeps its candidates'
 epoch policies (policies/epoch_*.pt: the last tested epoch and the best-tested ones), so that the
 selection can be made on the kept copy when the run folder is gone.
 
@@ -28,9 +28,9 @@ from pathlib import Path
 
 from dynacloth.experiments.curves import read_run
 from dynacloth.experiments.files import copy_file_atomically, write_text_atomically
-from dynacloth.training.checkpoint import EPOCH_POLICIES_DIR
+from dynacloth.training.checkpoint import EPOCH_POLICIES_DIR, SELECTED_POLICY_FILE
 from dynacloth.training.evaluation_log import EVALUATIONS_FILE, merged_evaluations, read_evaluations
-from dynacloth.training.select import SELECTION_FILE, candidates
+from dynacloth.training.select import candidates
 
 KEPT = (
     "params.json",
@@ -68,7 +68,7 @@ def keep(
             copy_file_atomically(run / name, target / name)
         elif another_run:
             (target / name).unlink(missing_ok=True)
-    if not (run / SELECTION_FILE).is_file() and (run / EPOCH_POLICIES_DIR).is_dir():
+    if not (run / SELECTED_POLICY_FILE).is_file() and (run / EPOCH_POLICIES_DIR).is_dir():
         (target / EPOCH_POLICIES_DIR).mkdir(exist_ok=True)
         for candidate in candidates(run):
             if candidate.policy_file.parent.name == EPOCH_POLICIES_DIR:
