@@ -4,11 +4,11 @@
 # episodes from seed 500 (scripts/evaluate_runs.py: the best policy; for the headline ddpg-demo-her
 # runs also the last and the `dynacloth select`ed one), and copy its small files (with its last
 # policy) into results/sweeps (commit them). The copies in results/sweeps are evaluated the same way,
-# so a run that finished on a machine now gone is evaluated from its copy. Every step skips finished runs (here or under
-# results/sweeps) and resumes unfinished ones from their checkpoints, and the evaluations skip what is
-# recorded, so running this again continues where a killed one stopped. Runs parked in results/parked
-# (scripts/park_runs.py, for a machine that will not outlive a run) are restored into runs/sweeps first;
-# a finished run's parked copy is removed.
+# so a run that finished on a machine now gone is evaluated from its copy. Every step skips finished
+# runs (here or under results/sweeps) and resumes unfinished ones from their checkpoints, and the
+# evaluations skip what is recorded, so running this again continues where a killed one stopped.
+# Runs parked in results/parked (scripts/park_runs.py, for a machine that will not outlive a run) are
+# restored into runs/sweeps first; a finished run's parked copy is removed.
 #
 #   bash scripts/continue_runs.sh            # everything, in order
 #   bash scripts/continue_runs.sh --dry-run  # each step's runs and their state; trains nothing
@@ -29,13 +29,16 @@ step() {  # step SWEEP_FILE [EVALUATE_RUNS_OPTION ...] -- [--only FIELD=VALUE ..
   echo "== $file $*"
   "$dynacloth" sweep "$file" --engine local --out runs/sweeps --kept results/sweeps --no-progress "$@" \
     "${extra[@]}"
-  if [[ " ${extra[*]} " != *" --dry-run "* && -d runs/sweeps/$name ]]; then
+  if [[ " ${extra[*]} " == *" --dry-run "* ]]; then
+    return
+  fi
+  if [[ -d runs/sweeps/$name ]]; then
     "$python" scripts/evaluate_runs.py "runs/sweeps/$name" "${evaluation[@]}"
     "$python" scripts/keep_runs.py "runs/sweeps/$name" "results/sweeps/$name" --finished --last
     "$python" scripts/park_runs.py park "runs/sweeps/$name" "results/parked/$name"
   fi
   # The kept copies too: a run that finished on another machine has only its copy here.
-  if [[ " ${extra[*]} " != *" --dry-run "* && -d results/sweeps/$name ]]; then
+  if [[ -d results/sweeps/$name ]]; then
     "$python" scripts/evaluate_runs.py "results/sweeps/$name" "${evaluation[@]}"
   fi
 }
