@@ -8,7 +8,10 @@ upwards (it is the largest of several noisy scores); the figure to quote is what
 --policy selected` measures on evaluation episodes, which the choice never saw.
 
 selection.json records each candidate's score as soon as it is measured, so a stopped selection goes on
-where it was; a candidate is played again only when its file, the episodes or the seed changed.
+where it was; a candidate is played again only when its file, the episodes or the seed changed. A
+finished selection stands while it has scored every candidate the run offers now: a run's kept copy
+(scripts/keep_runs.py) holds fewer epoch policies than the run it was chosen from, and choosing again
+among those would throw away the winner.
 """
 
 from __future__ import annotations
@@ -123,6 +126,9 @@ def select_policy(
         raise ValueError(f"episodes must be at least 1, got {episodes}")
     chosen_from = candidates(run_dir, count)
     seed = int(load_torch_file(chosen_from[0].policy_file)["config"]["seed"]) if seed is None else seed
+    standing = _standing_selection(run_dir, chosen_from, count, episodes, seed)
+    if standing is not None:
+        return standing
     known = {(e["epoch"], e["sha256"]): e for e in _read_scores(run_dir, episodes, seed)}
     scores: list[dict[str, Any]] = []
     for candidate in chosen_from:
@@ -148,11 +154,11 @@ def select_policy(
                 "ci_high": result.ci_high,
             }
         scores.append(entry)
-        _write_selection(run_dir, episodes, seed, scores, chosen=None)
+        _write_selection(run_dir, episodes, seed, scores, chosen=None, count=count)
     best = max(scores, key=lambda e: (e["validation_success_rate"], e["test_success_rate"], e["epoch"]))
     chosen = next(c for c in chosen_from if c.epoch == best["epoch"])
     copy_file_atomically(chosen.policy_file, run_dir / SELECTED_POLICY_FILE)
-    _write_selection(run_dir, episodes, seed, scores, chosen=chosen.epoch)
+    _write_selection(run_dir, episodes, seed, scores, chosen=chosen.epoch, count=count)
     return Selection(chosen, best["validation_success_rate"], scores, run_dir / SELECTED_POLICY_FILE)
 
 
@@ -160,6 +166,32 @@ def read_selection(run_dir: str | os.PathLike[str]) -> dict[str, Any] | None:
     """The run's selection.json, or None."""
     path = Path(run_dir) / SELECTION_FILE
     return json.loads(path.read_text()) if path.is_file() else None
+
+
+def _standing_selection(
+    run_dir: Path, chosen_from: list[Candidate], count: int, episodes: int, seed: int
+) -> Selection | None:
+    """The run's finished selection, if it was made with the same count, episodes and seed, scored every
+    one of chosen_from (the same epoch and bytes), and its winner is still selected_policy.pt; else None.
+    Its chosen candidate's file is selected_policy.pt: the winner's epoch file may not be there."""
+    record = read_selection(run_dir)
+    if record is None or record.get("chosen_epoch") is None:
+        return None
+    scores = list(record.get("candidates", []))
+    # A record from before the count was written: its number of candidates stands for it (where the run
+    # offered fewer, choosing again from the recorded scores picks the same winner).
+    made_with = (record.get("count", len(scores)), record.get("episodes"), record.get("seed"))
+    if made_with != (count, episodes, seed):
+        return None
+    scored = {(e["epoch"], e["sha256"]) for e in scores}
+    if any((c.epoch, file_sha256(c.policy_file)) not in scored for c in chosen_from):
+        return None
+    winner = next((e for e in scores if e["epoch"] == record["chosen_epoch"]), None)
+    selected = run_dir / SELECTED_POLICY_FILE
+    if winner is None or not selected.is_file() or file_sha256(selected) != winner["sha256"]:
+        return None
+    chosen = Candidate(winner["epoch"], selected, winner["test_success_rate"])
+    return Selection(chosen, winner["validation_success_rate"], scores, selected)
 
 
 def _read_scores(run_dir: Path, episodes: int, seed: int) -> list[dict[str, Any]]:
@@ -171,7 +203,13 @@ def _read_scores(run_dir: Path, episodes: int, seed: int) -> list[dict[str, Any]
 
 
 def _write_selection(
-    run_dir: Path, episodes: int, seed: int, scores: list[dict[str, Any]], chosen: int | None
+    run_dir: Path, episodes: int, seed: int, scores: list[dict[str, Any]], chosen: int | None, count: int
 ) -> None:
-    record = {"episodes": episodes, "seed": seed, "chosen_epoch": chosen, "candidates": scores}
+    record = {
+        "episodes": episodes,
+        "seed": seed,
+        "count": count,
+        "chosen_epoch": chosen,
+        "candidates": scores,
+    }
     write_text_atomically(run_dir / SELECTION_FILE, json.dumps(record, indent=2) + "\n")

@@ -3,6 +3,7 @@
 import csv
 import json
 import shutil
+from types import SimpleNamespace
 
 import pytest
 
@@ -126,3 +127,34 @@ def test_select_and_evaluate_the_selection_from_the_command_line(run_dir, capsys
     assert [e["policy"] for e in entries] == ["selected_policy.pt"]
     assert main(["select", str(run_dir / "missing"), "--no-progress"]) == 2
     assert "holds no progress.csv" in capsys.readouterr().err
+
+
+def test_a_kept_copy_keeps_the_selection_made_on_the_whole_run(run_dir, monkeypatch):
+    """The kept copy holds the best, last and selected policies but not every epoch's: choosing again
+    among those it holds would replace a winner that is neither."""
+    set_test_success(run_dir, [0.5, 0.9, 0.5, 0.1])  # candidates of 3: epochs 1, 2 and 3
+    validation = {1: 0.2, 2: 0.8, 3: 0.4}
+
+    def scripted(run, episodes, **kwargs):
+        epoch = load_policy(kwargs["policy"])[1]["epoch"]
+        return SimpleNamespace(success_rate=validation[epoch], ci_low=0.0, ci_high=1.0)
+
+    monkeypatch.setattr(select, "evaluate", scripted)
+    assert select_policy(run_dir, count=3, episodes=6, n_envs=1).chosen.epoch == 2
+    record = (run_dir / "selection.json").read_text()
+    winner = (run_dir / "selected_policy.pt").read_bytes()
+
+    shutil.copyfile(run_dir / "policies" / "epoch_0001.pt", run_dir / "best_policy.pt")  # as ranked above
+    shutil.rmtree(run_dir / "policies")
+
+    def unplayable(run, episodes, **kwargs):
+        raise AssertionError(f"played {kwargs['policy']} again")
+
+    monkeypatch.setattr(select, "evaluate", unplayable)
+    selection = select_policy(run_dir, count=3, episodes=6, n_envs=1)
+    assert selection.chosen.epoch == 2 and selection.validation_success_rate == 0.8
+    assert (run_dir / "selection.json").read_text() == record
+    assert (run_dir / "selected_policy.pt").read_bytes() == winner
+    # Asked for something else, it chooses again among what the copy holds.
+    monkeypatch.setattr(select, "evaluate", scripted)
+    assert select_policy(run_dir, count=2, episodes=6, n_envs=1).chosen.epoch == 3
