@@ -50,20 +50,26 @@ main() {
     "$python" scripts/park_runs.py restore results/parked runs/sweeps
   fi
 
-  # 1-2. The headline: ddpg-demo-her on both v2 folding tasks, seeds 0 and 1, then seed 2.
+  # 1-2. The headline: ddpg-demo-her on both v2 folding tasks, seeds 0 and 1, then DiagonalFold's seed 2.
   headline=(--method ddpg-demo-her --last --select)
   step experiments/ablation-v2.toml "${headline[@]}" -- --only method=ddpg-demo-her --only seed=0,1
+  step experiments/ablation-v2.toml "${headline[@]}" -- --only method=ddpg-demo-her --only seed=2 \
+    --only task=diagonal-fold
+  # 3. SidewaysFold-v2 without the random actions that spoil its training swings: with the paper's
+  #    configuration its target is out of reach after seeds 0 and 1 (docs/results-v2.md).
+  step experiments/exploration-v2.toml "${headline[@]}" -- --only task=sideways-fold
+  # 4. SidewaysFold-v2's seed 2 with the paper's configuration, for the studies.
   step experiments/ablation-v2.toml "${headline[@]}" -- --only method=ddpg-demo-her --only seed=2
-  # 3. Without the grip in the action penalty: DiagonalFold-v2's policies let go of the corner on the
+  # 5. Without the grip in the action penalty: DiagonalFold-v2's policies let go of the corner on the
   #    goal and the fold pushes it off (docs/results-v2.md).
   step experiments/grip-v2.toml "${headline[@]}" --
-  # 4. Without the random actions that spoil DiagonalFold-v2's training folds (docs/results-v2.md).
+  # 6. DiagonalFold-v2 without the random actions.
   step experiments/exploration-v2.toml "${headline[@]}" --
-  # 5. The v2 ablation's other methods.
+  # 7. The v2 ablation's other methods.
   step experiments/ablation-v2.toml --
-  # 6. The v2 observation study (4 and 12 points; its 8-point runs are the ablation's).
+  # 8. The v2 observation study (4 and 12 points; its 8-point runs are the ablation's).
   step experiments/observation-v2.toml --
-  # 7. Placing (unchanged in v2): the v1 ablation and observation study.
+  # 9. Placing (unchanged in v2): the v1 ablation and observation study.
   step experiments/ablation.toml -- --only task=place-on-table
   step experiments/observation.toml -- --only task=place-on-table
 }

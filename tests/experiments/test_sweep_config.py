@@ -185,7 +185,7 @@ def test_demo_paths_are_relative_to_the_sweep_file(tmp_path):
         ("observation.toml", 18, {"ddpg-demo-her"}, {4, 12}, {"v1"}),
         ("ablation-v2.toml", 24, {"ddpg", "ddpg-her", "ddpg-demo", "ddpg-demo-her"}, {8}, {"v2"}),
         ("observation-v2.toml", 12, {"ddpg-demo-her"}, {4, 12}, {"v2"}),
-        ("exploration-v2.toml", 3, {"ddpg-demo-her"}, {8}, {"v2"}),
+        ("exploration-v2.toml", 6, {"ddpg-demo-her"}, {8}, {"v2"}),
         ("grip-v2.toml", 3, {"ddpg-demo-her"}, {8}, {"v2"}),
         ("smoke.toml", 2, {"ddpg-her", "ddpg-demo-her"}, {8}, {"v2"}),
     ],
