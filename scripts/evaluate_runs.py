@@ -3,12 +3,13 @@ evaluations.json, and skip what is recorded already (so running it again after a
 
     python scripts/evaluate_runs.py runs/sweeps/ablation-v2 [--last] [--select] [--method ddpg-demo-her]
 
-For each finished run (all its planned epochs, as `dynacloth report` counts them): its best policy on
---episodes fresh episodes from --seed (the README's 100 from seed 500); with --last its last policy
-too; with --select, `dynacloth select` first (its last epoch and the other best-tested epochs on
-validation episodes) and then the selected policy on the same fresh episodes (or, when it is a copy of
-a policy file measured already, that file's figure, marked ``same_file_as``). --method keeps only runs
-of that method.
+For each finished run (all its planned epochs, as `dynacloth report` counts them): with --select,
+`dynacloth select` (its last epoch and the other best-tested epochs on validation episodes) and then
+the selected policy, the headline figure, on --episodes fresh episodes from --seed (the README's 100
+from seed 500); its best policy on the same episodes; with --last its last policy too. A policy file
+with the same bytes as one measured already (the selected policy is a copy of an epoch's, often the
+best or the last) gets that file's figure, marked ``same_file_as``, instead of being played again.
+--method keeps only runs of that method.
 """
 
 from __future__ import annotations
@@ -63,8 +64,9 @@ def evaluate_run(run: Path, policies: list[str], episodes: int, seed: int, n_env
             continue
         twin = same_file_measured(run, policy, episodes, seed)
         if twin is not None:
-            record_entry(run, {**twin, "policy": POLICY_NAMES[policy][0], "same_file_as": twin["policy"]})
-            print(f"{run}: {policy} policy is {twin['policy']}: {twin['success_rate']:.2f}, as measured")
+            played = twin.get("same_file_as", twin["policy"])  # the file whose episodes were played
+            record_entry(run, {**twin, "policy": POLICY_NAMES[policy][0], "same_file_as": played})
+            print(f"{run}: {policy} policy is {played}: {twin['success_rate']:.2f}, as measured")
             continue
         result = evaluate(run, episodes, policy=policy, seed=seed, n_envs=n_envs)
         record_evaluation(run, result)
@@ -92,7 +94,8 @@ def main() -> None:
     missing = [str(folder) for folder in args.folders if not folder.is_dir()]
     if missing:
         raise SystemExit(f"evaluate_runs: no such folder: {', '.join(missing)}")
-    policies = ["best"] + (["last"] if args.last else []) + (["selected"] if args.select else [])
+    # The headline figure first: a stop between two measurements loses the least of interest.
+    policies = (["selected"] if args.select else []) + ["best"] + (["last"] if args.last else [])
     for run in find_runs(args.folders):
         try:
             curve = read_run(run)

@@ -30,15 +30,17 @@ def test_finished_runs_are_evaluated_once(tmp_path, monkeypatch, capsys):
 
     entries = json.loads((runs / "done" / "evaluations.json").read_text())
     assert [(e["policy"], e["episodes"], e["seed"]) for e in entries] == [
+        ("selected_policy.pt", 4, 500),
         ("best_policy.pt", 4, 500),
         ("last_policy.pt", 4, 500),
-        ("selected_policy.pt", 4, 500),
     ]
-    # The selected policy is a copy of one of the epochs, here the best or the last: its figure is theirs,
-    # not played again.
-    best, last, selected = entries
-    twin = {"best_policy.pt": best, "last_policy.pt": last}[selected["same_file_as"]]
-    assert selected["success_rate"] == twin["success_rate"] and selected["time"] == twin["time"]
+    # The selected policy is a copy of one of the epochs, here the best or the last: that one's figure is
+    # the selected one's, not played again.
+    selected, best, last = entries
+    assert "same_file_as" not in selected
+    twins = [e for e in (best, last) if "same_file_as" in e]
+    assert twins and all(e["same_file_as"] == "selected_policy.pt" for e in twins)
+    assert all((e["success_rate"], e["time"]) == (selected["success_rate"], selected["time"]) for e in twins)
     assert not (runs / "cut" / "evaluations.json").exists()
     assert "cut: skipped (unfinished)" in capsys.readouterr().out
 
