@@ -19,6 +19,7 @@ from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
+import torch
 
 import dynacloth  # noqa: F401  (registers the environments)
 from dynacloth.envs.base import goal_distance
@@ -106,6 +107,7 @@ def main() -> None:
     args = parser.parse_args()
     if args.episodes < 1:
         parser.error("--episodes must be at least 1")
+    torch.set_num_threads(1)  # one policy row a step: more threads only contend with a training run
     records = grasp_timeline(args.run, args.episodes, args.seed, args.policy)
     print("episode  solved  first hold  first release  closest (cm)  final (cm)")
     for r in records:
