@@ -1,9 +1,9 @@
 #!/usr/bin/env bash
 # Train the study runs that the README's figures still need, one at a time, in the order of
-# docs/results-v2.md ("The plan for the remaining runs"); evaluate each finished one on 100 fresh
-# episodes from seed 500 (scripts/evaluate_runs.py: the best policy; for the headline ddpg-demo-her
-# runs also the last and the `dynacloth select`ed one), and copy its small files (with its last
-# policy) into results/sweeps (commit them). The copies in results/sweeps are evaluated the same way,
+# docs/results-v2.md ("The plan for the remaining runs"), a step of three seeds seed by seed; evaluate
+# each finished one on 100 fresh episodes from seed 500 (scripts/evaluate_runs.py: the best policy; for
+# the headline ddpg-demo-her runs also the last and the `dynacloth select`ed one), and copy its small
+# files (with its last policy) into results/sweeps (commit them). The copies in results/sweeps are evaluated the same way,
 # so a run that finished on a machine now gone is evaluated from its copy. Every step skips finished
 # runs (here or under results/sweeps) and resumes unfinished ones from their checkpoints, and the
 # evaluations skip what is recorded, so running this again continues where a killed one stopped.
@@ -43,6 +43,15 @@ step() {  # step SWEEP_FILE [EVALUATE_RUNS_OPTION ...] -- [--only FIELD=VALUE ..
   fi
 }
 
+each_seed() {  # each_seed SWEEP_FILE [EVALUATE_RUNS_OPTION ...] -- [--only FIELD=VALUE ...]
+  # The step once a seed (every sweep file here has seeds 0, 1 and 2, and these steps filter no seed), so
+  # that a run is evaluated and its small files kept when its seed's runs finish, not when the step's do.
+  local seed
+  for seed in 0 1 2; do
+    step "$@" --only "seed=$seed"
+  done
+}
+
 # The steps are one function, read whole before it runs: editing this file while it runs (bash reads a
 # script as it goes) cannot change what a running copy does next.
 main() {
@@ -57,21 +66,21 @@ main() {
     --only task=diagonal-fold
   # 3. SidewaysFold-v2 without the random actions that spoil its training swings: with the paper's
   #    configuration its target is out of reach after seeds 0 and 1 (docs/results-v2.md).
-  step experiments/exploration-v2.toml "${headline[@]}" -- --only task=sideways-fold
+  each_seed experiments/exploration-v2.toml "${headline[@]}" -- --only task=sideways-fold
   # 4. SidewaysFold-v2's seed 2 with the paper's configuration, for the studies.
   step experiments/ablation-v2.toml "${headline[@]}" -- --only method=ddpg-demo-her --only seed=2
   # 5. Without the grip in the action penalty: DiagonalFold-v2's policies let go of the corner on the
   #    goal and the fold pushes it off (docs/results-v2.md).
-  step experiments/grip-v2.toml "${headline[@]}" --
+  each_seed experiments/grip-v2.toml "${headline[@]}" --
   # 6. DiagonalFold-v2 without the random actions.
-  step experiments/exploration-v2.toml "${headline[@]}" --
+  each_seed experiments/exploration-v2.toml "${headline[@]}" --
   # 7. The v2 ablation's other methods.
-  step experiments/ablation-v2.toml --
+  each_seed experiments/ablation-v2.toml --
   # 8. The v2 observation study (4 and 12 points; its 8-point runs are the ablation's).
-  step experiments/observation-v2.toml --
+  each_seed experiments/observation-v2.toml --
   # 9. Placing (unchanged in v2): the v1 ablation and observation study.
-  step experiments/ablation.toml -- --only task=place-on-table
-  step experiments/observation.toml -- --only task=place-on-table
+  each_seed experiments/ablation.toml -- --only task=place-on-table
+  each_seed experiments/observation.toml -- --only task=place-on-table
 }
 
 main
