@@ -1,14 +1,14 @@
 #!/usr/bin/env bash
 # Train the study runs that the README's figures still need, one at a time, in the order of
-# docs/results-v2.md ("The plan for the remaining runs"), a step of three seeds seed by seed; evaluate
-# each finished one on 100 fresh episodes from seed 500 (scripts/evaluate_runs.py: the best policy; for
-# the headline ddpg-demo-her runs also the last and the `dynacloth select`ed one), and copy its small
-# files (with its last policy) into results/sweeps (commit them). The copies in results/sweeps are evaluated the same way,
-# so a run that finished on a machine now gone is evaluated from its copy. Every step skips finished
-# runs (here or under results/sweeps) and resumes unfinished ones from their checkpoints, and the
-# evaluations skip what is recorded, so running this again continues where a killed one stopped.
-# Runs parked in results/parked (scripts/park_runs.py, for a machine that will not outlive a run) are
-# restored into runs/sweeps first; a finished run's parked copy is removed.
+# docs/results-v2.md ("The plan for the remaining runs"), a step of three seeds seed by seed; evaluate each
+# finished one on 100 fresh episodes from seed 500 (scripts/evaluate_runs.py: the best policy; for the
+# headline ddpg-demo-her runs also the last and the `dynacloth select`ed one), and copy its small files
+# (with its last policy) into results/sweeps (commit them). The copies in results/sweeps are evaluated the
+# same way, so a run that finished on a machine now gone is evaluated from its copy. Every step skips
+# finished runs (here or under results/sweeps) and resumes unfinished ones from their checkpoints, and the
+# evaluations skip what is recorded, so running this again continues where a killed one stopped. Runs parked
+# in results/parked (scripts/park_runs.py, for a machine that will not outlive a run) are restored into
+# runs/sweeps first; a finished run's parked copy is removed.
 #
 #   bash scripts/continue_runs.sh            # everything, in order
 #   bash scripts/continue_runs.sh --dry-run  # each step's runs and their state; trains nothing
