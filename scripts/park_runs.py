@@ -19,14 +19,22 @@ from pathlib import Path
 
 from dynacloth.experiments.curves import read_run
 from dynacloth.training.checkpoint import CHECKPOINT_FILE
+from dynacloth.training.logger import PROGRESS_FILE, read_progress
 from dynacloth.training.parking import PARKED_CHECKPOINT_DIR, STATE_FILE, park_run, restore_run
+
+
+def _finished(run: Path) -> bool:
+    """Whether the run has all its planned epochs; a run in its first epoch (its checkpoint holds that
+    epoch's row, progress.csv none yet) has not."""
+    progress = run / PROGRESS_FILE
+    return progress.is_file() and bool(read_progress(progress)) and read_run(run).finished
 
 
 def park_all(source: Path, dest: Path) -> None:
     for checkpoint in sorted(source.rglob(CHECKPOINT_FILE)):
         run = checkpoint.parent
         parked = dest / run.relative_to(source)
-        if (run / "progress.csv").is_file() and read_run(run).finished:
+        if _finished(run):
             if parked.exists():
                 shutil.rmtree(parked)
                 print(f"{run}: finished; removed its parked copy {parked}")

@@ -43,3 +43,17 @@ def test_unfinished_runs_travel_and_finished_ones_leave_the_parked_folder(tmp_pa
     assert "removed its parked copy" in park_runs("park", runs, parked)
     assert not (parked / "task" / "s0").exists()
     assert "nothing parked" in park_runs("restore", tmp_path / "none", elsewhere)
+
+
+def test_a_run_in_its_first_epoch_is_parked(tmp_path):
+    # Killed during epoch 0's test: the checkpoint holds the epoch's row, progress.csv only its header.
+    env_id = register_toy_env()
+    runs, parked = tmp_path / "runs", tmp_path / "parked"
+    train(env_id, tiny_config(n_epochs=2, n_cycles=2), runs / "task" / "s0", progress_bar=False)
+    progress = runs / "task" / "s0" / "progress.csv"
+    progress.write_text(progress.read_text().splitlines()[0] + "\n")
+
+    out = park_runs("park", runs, parked)
+
+    assert f"-> {parked / 'task' / 's0'}" in out
+    assert (parked / "task" / "s0" / "checkpoint" / "state.pt").is_file()
