@@ -32,7 +32,8 @@ step() {  # step SWEEP_FILE [EVALUATE_RUNS_OPTION ...] -- [--only FIELD=VALUE ..
   if [[ " ${extra[*]} " == *" --dry-run "* ]]; then
     return
   fi
-  if [[ -d runs/sweeps/$name ]]; then
+  # A fresh machine's sweep writes only its summary here when every run is kept: nothing to evaluate.
+  if [[ -n $(find "runs/sweeps/$name" -name progress.csv -print -quit 2>/dev/null) ]]; then
     "$python" scripts/evaluate_runs.py "runs/sweeps/$name" "${evaluation[@]}"
     "$python" scripts/keep_runs.py "runs/sweeps/$name" "results/sweeps/$name" --finished --last
     "$python" scripts/park_runs.py park "runs/sweeps/$name" "results/parked/$name"
