@@ -66,15 +66,19 @@ main() {
   step experiments/ablation-v2.toml "${headline[@]}" -- --only method=ddpg-demo-her --only seed=2 \
     --only task=diagonal-fold
   # 3. SidewaysFold-v2 without the random actions that spoil its training swings: with the paper's
-  #    configuration its target is out of reach after seeds 0 and 1 (docs/results-v2.md).
-  each_seed experiments/exploration-v2.toml "${headline[@]}" -- --only task=sideways-fold
+  #    configuration its target is out of reach after seeds 0 and 1 (docs/results-v2.md). Seeds 0 and 1
+  #    chose policies that solve 0.68 and 0.70, so this option's median is below 0.8 too whatever seed 2
+  #    does: its seed 2 waits until the studies are done (step 10).
+  for seed in 0 1; do
+    step experiments/exploration-v2.toml "${headline[@]}" -- --only task=sideways-fold --only "seed=$seed"
+  done
   # 4. SidewaysFold-v2's seed 2 with the paper's configuration, for the studies.
   step experiments/ablation-v2.toml "${headline[@]}" -- --only method=ddpg-demo-her --only seed=2
   # 5. Without the grip in the action penalty: DiagonalFold-v2's policies let go of the corner on the
   #    goal and the fold pushes it off (docs/results-v2.md).
   each_seed experiments/grip-v2.toml "${headline[@]}" --
   # 6. DiagonalFold-v2 without the random actions.
-  each_seed experiments/exploration-v2.toml "${headline[@]}" --
+  each_seed experiments/exploration-v2.toml "${headline[@]}" -- --only task=diagonal-fold
   # 7. The v2 ablation's other methods.
   each_seed experiments/ablation-v2.toml --
   # 8. The v2 observation study (4 and 12 points; its 8-point runs are the ablation's).
@@ -82,6 +86,8 @@ main() {
   # 9. Placing (unchanged in v2): the v1 ablation and observation study.
   each_seed experiments/ablation.toml -- --only task=place-on-table
   each_seed experiments/observation.toml -- --only task=place-on-table
+  # 10. The third seed of step 3.
+  step experiments/exploration-v2.toml "${headline[@]}" -- --only task=sideways-fold --only seed=2
 }
 
 main
