@@ -3,7 +3,8 @@
 The static task is the control: the same kind of slow carry solves Diagonal Folding up to v1 (on v2 it drags
 the corner that should stay, and the 0.5 m/s demonstrator's carry is the control). The full success
 rates over 20 seeds come from ``python scripts/check_dynamic.py`` (see the README). Every claim is
-checked on the latest version; v0's own reference swings keep their checks on v0.
+checked on each distinct environment of v1 and v2; v0's own reference swings keep their checks on v0 in
+the default run, and its other checks (frozen since v1) are slow tests (``-m slow``).
 """
 
 from __future__ import annotations
@@ -18,6 +19,11 @@ from dynacloth.envs import task_entry
 SEEDS = (0, 1)
 VERSIONS = ("v0", "v1", "v2")
 """Every version of the suite; a task a version did not change is played at its newest before it."""
+
+
+def env_ids(task: str) -> list[str]:
+    """The task's environment in every version of the suite, each once (PlaceOnTable-v1 is v2's too)."""
+    return list(dict.fromkeys(task_entry(task, version).env_id for version in VERSIONS))
 
 
 def final_info(env_id: str, make_motion, seed: int) -> dict:
@@ -60,27 +66,40 @@ def test_the_diagonal_demonstrator_folds_the_cloth_in_place(seed: int, version: 
     assert info["anchor_drift"] <= 0.05, info["anchor_drift"]
 
 
-@pytest.mark.parametrize("version", VERSIONS)
+QUASI_STATIC = {
+    "sideways-corner": motions.sideways_quasi_static,
+    "sideways-edge-midpoint": lambda: motions.sideways_quasi_static(grasp_u=0.5),
+    "placing": motions.place_quasi_static,
+}
+
+
 @pytest.mark.parametrize("seed", SEEDS)
 @pytest.mark.parametrize(
-    ("task", "slow"),
+    ("env_id", "slow"),
     [
-        ("sideways-fold", motions.sideways_quasi_static),
-        ("sideways-fold", lambda: motions.sideways_quasi_static(grasp_u=0.5)),
-        ("place-on-table", motions.place_quasi_static),
+        pytest.param(
+            env_id,
+            QUASI_STATIC[name],
+            id=f"{name}-{env_id.rsplit('-', 1)[1]}",
+            marks=[pytest.mark.slow] if env_id.endswith("-v0") else [],  # frozen: v1 and v2 stay checked
+        )
+        for name, task in [
+            ("sideways-corner", "sideways-fold"),
+            ("sideways-edge-midpoint", "sideways-fold"),
+            ("placing", "place-on-table"),
+        ]
+        for env_id in env_ids(task)
     ],
-    ids=["sideways-corner", "sideways-edge-midpoint", "placing"],
 )
-def test_quasi_static_motion_fails_the_dynamic_tasks(task: str, slow, seed: int, version: str) -> None:
-    info = final_info(task_entry(task, version).env_id, slow, seed)
+def test_quasi_static_motion_fails_the_dynamic_tasks(env_id: str, slow, seed: int) -> None:
+    info = final_info(env_id, slow, seed)
     assert not info["is_success"], info["distance"]
     assert not info["sim_unstable"]
 
 
-@pytest.mark.parametrize("version", VERSIONS)
+@pytest.mark.parametrize("env_id", env_ids("place-on-table"))
 @pytest.mark.parametrize("seed", SEEDS)
-def test_fast_swing_solves_placing(version: str, seed: int) -> None:
-    env_id = task_entry("place-on-table", version).env_id
+def test_fast_swing_solves_placing(env_id: str, seed: int) -> None:
     info = final_info(env_id, motions.reference_motions(env_id)["swing"], seed)
     assert info["is_success"], info["distance"]
     assert not info["sim_unstable"]
@@ -118,6 +137,7 @@ def test_placing_has_no_anchor_points() -> None:
     assert env.anchor_drift() is None
 
 
+@pytest.mark.slow  # ten full v0 episodes, about a minute: a frozen version's property
 def test_fast_swing_solves_some_sideways_episodes_on_v0() -> None:
     # On v0 the fling is chaotic: where the unreachable corner lands varies from episode to episode, and
     # the reference swing solves about a quarter of them (seeds 1, 2, 6 and 8 of 0-9, some by millimetres,

@@ -28,29 +28,38 @@ def test_keywords_round_trip_through_vectors_within_bounds() -> None:
     assert isinstance(wild["swing_steps"], int)
 
 
-def test_a_search_of_one_candidate_scores_the_current_demonstrator(tmp_path) -> None:
+@pytest.fixture(scope="module")
+def one_candidate_search(tmp_path_factory):
+    """The search of ONE_CANDIDATE_ON_SEED_3: its result, and its keywords scored again on its episodes."""
     script = load_search()
-    out = tmp_path / "best.json"
+    out = tmp_path_factory.mktemp("search") / "best.json"
     assert script.main([*ONE_CANDIDATE_ON_SEED_3, "--out", str(out)]) == 0
     best = json.loads(out.read_text())
-    _, defaults = script.reference_motion("dynacloth/DiagonalFold-v2")
-    assert best["keywords"] == {name: defaults[name] for name in ("lift", "speed", "lower_speed")}
     episodes = script.Episodes("dynacloth/DiagonalFold-v2", "v2", (3,), 0.1)
-    assert (best["success"], best["worst_distance"]) == script.score(episodes, best["keywords"])
+    return best, script.score(episodes, best["keywords"])
+
+
+def test_a_search_of_one_candidate_scores_the_current_demonstrator(one_candidate_search) -> None:
+    best, rescored = one_candidate_search
+    _, defaults = load_search().reference_motion("dynacloth/DiagonalFold-v2")
+    assert best["keywords"] == {name: defaults[name] for name in ("lift", "speed", "lower_speed")}
+    assert (best["success"], best["worst_distance"]) == rescored
     assert best["success"] == 1.0 and best["worst_distance"] < 0.05  # the carry solves both episodes
     assert best["env_id"] == "dynacloth/DiagonalFold-v2" and np.isclose(best["noise"], 0.1)
 
 
-def test_fixed_keywords_reach_every_candidate_and_the_result(tmp_path) -> None:
+def test_fixed_keywords_reach_every_candidate_and_the_result(tmp_path, one_candidate_search) -> None:
+    plain_best, plain_score = one_candidate_search
     script = load_search()
     out = tmp_path / "best.json"
     assert script.main([*ONE_CANDIDATE_ON_SEED_3, "--fix", "grasp_at_start=false", "--out", str(out)]) == 0
     best = json.loads(out.read_text())
     assert best["fixed"] == {"grasp_at_start": False}
     fixed = script.Episodes("dynacloth/DiagonalFold-v2", "v2", (3,), 0.1, (("grasp_at_start", False),))
-    plain = script.Episodes("dynacloth/DiagonalFold-v2", "v2", (3,), 0.1)
     assert (best["success"], best["worst_distance"]) == script.score(fixed, best["keywords"])
-    assert script.score(fixed, best["keywords"]) != script.score(plain, best["keywords"])
+    # The same searched keywords score differently once grasp_at_start is fixed: the fix reached them.
+    assert best["keywords"] == plain_best["keywords"]
+    assert (best["success"], best["worst_distance"]) != plain_score
 
 
 @pytest.mark.parametrize(
