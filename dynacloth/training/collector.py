@@ -148,7 +148,9 @@ def _serve(
     n_envs: int,
     threads: bool,
 ) -> None:
-    """The child's loop: one reply per request until it receives None or the parent goes away."""
+    """The child's loop: one reply per request until it receives None or the parent goes away (a parent
+    killed mid-request, by a signal that runs no clean-up, leaves its collector to stop at the next group
+    of episodes rather than play the rest of the request for nobody)."""
     import torch
 
     from dynacloth.replay.episode import concatenate_episodes
@@ -163,6 +165,7 @@ def _serve(
     except Exception:  # noqa: BLE001 - every request is answered with it, so the parent raises it
         envs, setup_error = [], traceback.format_exc()
     rng = np.random.default_rng()  # its state is replaced by each request's
+    parent = multiprocessing.parent_process()
     connection.send(("ready", None) if setup_error is None else ("error", setup_error))
     try:
         while True:
@@ -188,6 +191,8 @@ def _serve(
                 diverged: list[int] = []
                 batches = []
                 for first in range(0, len(seeds), len(envs)):
+                    if parent is not None and not parent.is_alive():
+                        return  # a killed parent never reads the reply: stop within one group
                     cut: list[int] = []
                     group = seeds[first : first + len(envs)]
                     batches.append(

@@ -1,6 +1,12 @@
 """The collector process plays exactly the episodes the trainer would play itself, and reports its errors."""
 
 import dataclasses
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
@@ -135,3 +141,55 @@ def test_with_k_collectors_cycle_c_is_played_by_the_policy_before_cycle_c_minus_
     seeds = [trainer.episode_seeds(5 + cycle)[0] for cycle in range(5)]  # epoch 1's cycles 0-4
     # Cycle 0 is played here; cycles 1..k-1 with it, by the policy the epoch started with.
     assert played_after == {seeds[c]: max(0, c - k) for c in range(1, 5)}
+
+
+PARENT_THAT_WAITS = """
+import time
+import gymnasium as gym
+from dynacloth.training.collector import policy_arrays
+from dynacloth.training.train import build_trainer
+from tests.toy_goal_env import HORIZON, register_toy_env, tiny_config
+
+config = tiny_config(method="ddpg-her", n_rollout_envs=2, overlap_collection=True)
+trainer = build_trainer(config, [gym.make(register_toy_env()) for _ in range(2)], demos=None)
+collector = trainer.start_collectors()[0]
+collector.wait_ready()
+state = trainer.rngs["explore"].bit_generator.state
+collector.submit(policy_arrays(trainer.agent), list(range(20000)), state, HORIZON)  # minutes of episodes
+print(collector._process.pid, flush=True)
+time.sleep(600)
+"""
+
+
+def running(pid: int) -> bool:
+    """Whether the process exists and is no zombie (an orphan's zombie waits for whoever adopted it)."""
+    try:
+        status = Path(f"/proc/{pid}/status").read_text()
+    except (FileNotFoundError, ProcessLookupError):
+        return False
+    return "\nState:\tZ" not in status
+
+
+@pytest.mark.skipif(not Path("/proc/self/status").exists(), reason="reads /proc")
+def test_a_collector_whose_parent_is_killed_mid_request_stops(tmp_path):
+    # SIGKILL runs none of the parent's clean-up (nor does SIGTERM's default action), so only the child
+    # can notice; before it did, it played the whole request, minutes of CPU, for nobody.
+    repo = Path(__file__).resolve().parents[2]
+    parent = subprocess.Popen(
+        [sys.executable, "-c", PARENT_THAT_WAITS],
+        cwd=tmp_path,
+        env={**os.environ, "PYTHONPATH": str(repo)},
+        stdout=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        child = int(parent.stdout.readline())
+    finally:
+        parent.kill()
+        parent.wait()
+    deadline = time.monotonic() + 30
+    while running(child) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    if running(child):
+        os.kill(child, signal.SIGKILL)
+        pytest.fail("the collector went on playing its request after its parent was killed")
