@@ -175,18 +175,17 @@ def test_a_collector_whose_parent_is_killed_mid_request_stops(tmp_path):
     # SIGKILL runs none of the parent's clean-up (nor does SIGTERM's default action), so only the child
     # can notice; before it did, it played the whole request, minutes of CPU, for nobody.
     repo = Path(__file__).resolve().parents[2]
-    parent = subprocess.Popen(
+    with subprocess.Popen(
         [sys.executable, "-c", PARENT_THAT_WAITS],
         cwd=tmp_path,
         env={**os.environ, "PYTHONPATH": str(repo)},
         stdout=subprocess.PIPE,
         text=True,
-    )
-    try:
-        child = int(parent.stdout.readline())
-    finally:
-        parent.kill()
-        parent.wait()
+    ) as parent:  # its exit closes the pipe and reaps the parent
+        try:
+            child = int(parent.stdout.readline())
+        finally:
+            parent.kill()
     deadline = time.monotonic() + 30
     while running(child) and time.monotonic() < deadline:
         time.sleep(0.2)
