@@ -77,8 +77,11 @@ main() {
   # 5. Without the grip in the action penalty: DiagonalFold-v2's policies let go of the corner on the
   #    goal and the fold pushes it off (docs/results-v2.md).
   each_seed experiments/grip-v2.toml "${headline[@]}" --
-  # 6. DiagonalFold-v2 without the random actions.
-  each_seed experiments/exploration-v2.toml "${headline[@]}" -- --only task=diagonal-fold
+  # 6. DiagonalFold-v2 without the random actions. Seeds 0 and 1 chose policies that solve 0.78 and 0.86,
+  #    so this option's median is below 0.9 whatever seed 2 does: its seed 2 waits (step 11).
+  for seed in 0 1; do
+    step experiments/exploration-v2.toml "${headline[@]}" -- --only task=diagonal-fold --only "seed=$seed"
+  done
   # 7. The v2 ablation's other methods.
   each_seed experiments/ablation-v2.toml --
   # 8. The v2 observation study (4 and 12 points; its 8-point runs are the ablation's).
@@ -88,6 +91,8 @@ main() {
   each_seed experiments/observation.toml -- --only task=place-on-table
   # 10. The third seed of step 3.
   step experiments/exploration-v2.toml "${headline[@]}" -- --only task=sideways-fold --only seed=2
+  # 11. The third seed of step 6.
+  step experiments/exploration-v2.toml "${headline[@]}" -- --only task=diagonal-fold --only seed=2
 }
 
 main
