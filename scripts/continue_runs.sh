@@ -44,13 +44,18 @@ step() {  # step SWEEP_FILE [EVALUATE_RUNS_OPTION ...] -- [--only FIELD=VALUE ..
   fi
 }
 
-each_seed() {  # each_seed SWEEP_FILE [EVALUATE_RUNS_OPTION ...] -- [--only FIELD=VALUE ...]
-  # The step once a seed (every sweep file here has seeds 0, 1 and 2, and these steps filter no seed), so
-  # that a run is evaluated and its small files kept when its seed's runs finish, not when the step's do.
-  local seed
-  for seed in 0 1 2; do
+seeds() {  # seeds "SEED ..." SWEEP_FILE [EVALUATE_RUNS_OPTION ...] -- [--only FIELD=VALUE ...]
+  # The step once a seed, so that a run is evaluated and its small files kept when its seed's runs
+  # finish, not when the step's do.
+  local seed list=$1
+  shift
+  for seed in $list; do
     step "$@" --only "seed=$seed"
   done
+}
+
+each_seed() {  # each_seed SWEEP_FILE ...: seeds 0, 1 and 2 (every sweep file here has those three)
+  seeds "0 1 2" "$@"
 }
 
 # The steps are one function, read whole before it runs: editing this file while it runs (bash reads a
@@ -69,9 +74,7 @@ main() {
   #    configuration its target is out of reach after seeds 0 and 1 (docs/results-v2.md). Seeds 0 and 1
   #    chose policies that solve 0.68 and 0.70, so this option's median is below 0.8 too whatever seed 2
   #    does: its seed 2 waits until the studies are done (step 10).
-  for seed in 0 1; do
-    step experiments/exploration-v2.toml "${headline[@]}" -- --only task=sideways-fold --only "seed=$seed"
-  done
+  seeds "0 1" experiments/exploration-v2.toml "${headline[@]}" -- --only task=sideways-fold
   # 4. SidewaysFold-v2's seed 2 with the paper's configuration, for the studies.
   step experiments/ablation-v2.toml "${headline[@]}" -- --only method=ddpg-demo-her --only seed=2
   # 5. Without the grip in the action penalty: DiagonalFold-v2's policies let go of the corner on the
@@ -79,9 +82,7 @@ main() {
   each_seed experiments/grip-v2.toml "${headline[@]}" --
   # 6. DiagonalFold-v2 without the random actions. Seeds 0 and 1 chose policies that solve 0.78 and 0.86,
   #    so this option's median is below 0.9 whatever seed 2 does: its seed 2 waits (step 11).
-  for seed in 0 1; do
-    step experiments/exploration-v2.toml "${headline[@]}" -- --only task=diagonal-fold --only "seed=$seed"
-  done
+  seeds "0 1" experiments/exploration-v2.toml "${headline[@]}" -- --only task=diagonal-fold
   # 7. The v2 ablation's other methods.
   each_seed experiments/ablation-v2.toml --
   # 8. The v2 observation study (4 and 12 points; its 8-point runs are the ablation's).
