@@ -6,11 +6,12 @@ needs is its params.json, progress.csv, best policy and recorded evaluations, an
 run folder under SOURCE, keeping the folder layout relative to SOURCE, so that `dynacloth evaluate`,
 `plot`, `aggregate` and `report` work on DEST from a fresh clone.
 
-    python scripts/keep_runs.py runs/speed results/diagonal-fold-v1 [--last] [--finished]
+    python scripts/keep_runs.py runs/speed results/diagonal-fold-v1 [--last] [--finished] [--no-candidates]
 
 A run that `dynacloth select` has not chosen from yet (no selected_policy.pt) also keeps its candidates'
 epoch policies (policies/epoch_*.pt: the last tested epoch and the best-tested ones), so that the
-selection can be made on the kept copy when the run folder is gone.
+selection can be made on the kept copy when the run folder is gone; --no-candidates leaves them behind
+for runs that will never be selected from (the studies' runs: about 4 MB each).
 
 Only runs that have finished an epoch (they hold progress.csv and best_policy.pt) are copied, and with
 --finished only those that have all their planned epochs (as `dynacloth report` counts them); each
@@ -50,7 +51,12 @@ def run_folders(source: Path) -> list[Path]:
 
 
 def keep(
-    run: Path, source: Path, dest: Path, names: tuple[str, ...], finished_only: bool = False
+    run: Path,
+    source: Path,
+    dest: Path,
+    names: tuple[str, ...],
+    finished_only: bool = False,
+    with_candidates: bool = True,
 ) -> Path | None:
     if not all((run / name).is_file() for name in ("progress.csv", "best_policy.pt")):
         return None
@@ -68,7 +74,7 @@ def keep(
             copy_file_atomically(run / name, target / name)
         elif another_run:
             (target / name).unlink(missing_ok=True)
-    if not (run / SELECTED_POLICY_FILE).is_file() and (run / EPOCH_POLICIES_DIR).is_dir():
+    if with_candidates and not (run / SELECTED_POLICY_FILE).is_file() and (run / EPOCH_POLICIES_DIR).is_dir():
         (target / EPOCH_POLICIES_DIR).mkdir(exist_ok=True)
         for candidate in candidates(run):
             if candidate.policy_file.parent.name == EPOCH_POLICIES_DIR:
@@ -94,6 +100,11 @@ def main() -> None:
     parser.add_argument(
         "--finished", action="store_true", help="copy only runs that have all their planned epochs"
     )
+    parser.add_argument(
+        "--no-candidates",
+        action="store_true",
+        help="do not copy the epoch policies `dynacloth select` would choose from (runs never selected)",
+    )
     args = parser.parse_args()
     if not args.source.is_dir():
         raise SystemExit(f"keep_runs: no such folder: {args.source}")
@@ -102,7 +113,14 @@ def main() -> None:
     if not runs:
         raise SystemExit(f"keep_runs: no run folders (with params.json) under {args.source}")
     for run in runs:
-        target = keep(run, args.source, args.dest, names, finished_only=args.finished)
+        target = keep(
+            run,
+            args.source,
+            args.dest,
+            names,
+            finished_only=args.finished,
+            with_candidates=not args.no_candidates,
+        )
         why = "not all its planned epochs" if args.finished else "no finished epoch"
         print(f"{run} -> {target}" if target else f"{run}: skipped ({why})")
 

@@ -113,3 +113,18 @@ def test_a_run_not_yet_selected_keeps_the_candidates_and_is_selected_from_the_co
         == 0
     )
     assert (kept / "selected_policy.pt").is_file()
+
+
+def test_no_candidates_leaves_the_epoch_policies_behind(tmp_path):
+    run = tmp_path / "runs" / "s0"
+    train(register_toy_env(), tiny_config(n_epochs=3, n_cycles=2), run, progress_bar=False)
+    assert candidates(run)  # the run has epoch policies to choose from
+
+    done = subprocess.run(
+        [sys.executable, str(SCRIPT), str(tmp_path / "runs"), str(tmp_path / "results"), "--no-candidates"]
+    )
+
+    assert done.returncode == 0
+    kept = tmp_path / "results" / "s0"
+    assert (kept / "best_policy.pt").is_file() and (kept / "progress.csv").is_file()
+    assert not (kept / "policies").exists()
