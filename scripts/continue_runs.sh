@@ -35,12 +35,10 @@ step() {  # step SWEEP_FILE [EVALUATE_RUNS_OPTION ...] -- [--only FIELD=VALUE ..
   # A fresh machine's sweep writes only its summary here when every run is kept: nothing to evaluate.
   if [[ -n $(find "runs/sweeps/$name" -name progress.csv -print -quit 2>/dev/null) ]]; then
     "$python" scripts/evaluate_runs.py "runs/sweeps/$name" "${evaluation[@]}"
-    # A step that selects keeps a run's candidates until its selection; the others never select.
-    local keeping=(--finished --last)
-    if [[ " ${evaluation[*]} " != *" --select "* ]]; then
-      keeping+=(--no-candidates)
-    fi
-    "$python" scripts/keep_runs.py "runs/sweeps/$name" "results/sweeps/$name" "${keeping[@]}"
+    # Without the candidates' epoch policies: a run to be selected from is selected above, before it is
+    # kept, and the others (the studies') never are.
+    "$python" scripts/keep_runs.py "runs/sweeps/$name" "results/sweeps/$name" --finished --last \
+      --no-candidates
     "$python" scripts/park_runs.py park "runs/sweeps/$name" "results/parked/$name"
   fi
   # The kept copies too: a run that finished on another machine has only its copy here.
