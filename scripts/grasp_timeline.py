@@ -90,7 +90,8 @@ def grasp_timeline(run_dir: Path, episodes: int, seed: int, policy: str = "best"
                     regrasps += 1
                 was_holding = holding
                 if info["is_success"]:
-                    first_reached = step if first_reached is None else first_reached
+                    if first_reached is None:
+                        first_reached = step
                     last_reached = step
                 if first_reached is not None:
                     grips.append(abs(float(action[-1])))
