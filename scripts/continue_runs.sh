@@ -1,10 +1,10 @@
 #!/usr/bin/env bash
-# Train the study runs that the README's figures still need, one at a time, in the order of
-# docs/results-v2.md ("The plan for the remaining runs"), a step of three seeds seed by seed; evaluate each
-# finished one on 100 fresh episodes from seed 500 (scripts/evaluate_runs.py: the best policy; for the
-# headline ddpg-demo-her runs also the last and the `dynacloth select`ed one), and copy its small files
-# (with its last policy) into results/sweeps (commit them). The copies in results/sweeps are evaluated the
-# same way, so a run that finished on a machine now gone is evaluated from its copy. Every step skips
+# Train the study runs that the README's figures still need, one at a time, in the order of docs/results-v2.md
+# ("The plan for the remaining runs"), a step of three seeds seed by seed (the studies' steps run by run);
+# evaluate each finished one on 100 fresh episodes from seed 500 (scripts/evaluate_runs.py: the best policy;
+# for the headline ddpg-demo-her runs also the last and the `dynacloth select`ed one), and copy its small
+# files (with its last policy) into results/sweeps (commit them). The copies in results/sweeps are evaluated
+# the same way, so a run that finished on a machine now gone is evaluated from its copy. Every step skips
 # finished runs (here or under results/sweeps) and resumes unfinished ones from their checkpoints, and the
 # evaluations skip what is recorded, so running this again continues where a killed one stopped. Runs parked
 # in results/parked (scripts/park_runs.py, for a machine that will not outlive a run) are restored into
@@ -41,10 +41,22 @@ step() {  # step SWEEP_FILE [EVALUATE_RUNS_OPTION ...] -- [--only FIELD=VALUE ..
       --no-candidates
     "$python" scripts/park_runs.py park "runs/sweeps/$name" "results/parked/$name"
   fi
+  evaluate_kept "$name" "${evaluation[@]}"
+}
+
+evaluate_kept() {  # evaluate_kept SWEEP_NAME [EVALUATE_RUNS_OPTION ...]
   # The kept copies too: a run that finished on another machine has only its copy here.
+  local name=$1
+  shift
   if [[ -d results/sweeps/$name ]]; then
-    "$python" scripts/evaluate_runs.py "results/sweeps/$name" "${evaluation[@]}"
+    "$python" scripts/evaluate_runs.py "results/sweeps/$name" "$@"
   fi
+}
+
+runs_to_train() {  # runs_to_train SWEEP_FILE [--only FIELD=VALUE ...]: the runs not yet kept, in the sweep's order
+  "$dynacloth" sweep "$1" --engine local --out runs/sweeps --kept results/sweeps --dry-run "${@:2}" |
+    awk -F'|' 'NR > 2 && NF > 7 { gsub(/ /, "", $2); state = $7; gsub(/^ +| +$/, "", state);
+                                  if (state != "finished, kept") print $2 }'
 }
 
 seeds() {  # seeds "SEED ..." SWEEP_FILE [EVALUATE_RUNS_OPTION ...] -- [--only FIELD=VALUE ...]
@@ -59,6 +71,33 @@ seeds() {  # seeds "SEED ..." SWEEP_FILE [EVALUATE_RUNS_OPTION ...] -- [--only F
 
 each_seed() {  # each_seed SWEEP_FILE ...: seeds 0, 1 and 2 (every sweep file here has those three)
   seeds "0 1 2" "$@"
+}
+
+each_run() {  # each_run SWEEP_FILE [EVALUATE_RUNS_OPTION ...] -- [--only FIELD=VALUE ...]
+  # Seeds 0, 1 and 2 in turn, and each of a seed's runs on its own, in the sweep's order (no grid fields):
+  # a run is evaluated and its small files kept when it finishes, not when its seed's other runs do (a
+  # study's seed is up to eight runs, 15 hours or more).
+  local file=$1 seed run task method points rest
+  shift
+  local evaluation=()
+  while [[ $1 != -- ]]; do evaluation+=("$1"); shift; done
+  shift
+  local only=("$@") runs name
+  name=$(sed -n 's/^name = "\(.*\)"/\1/p' "$file")
+  for seed in 0 1 2; do
+    if [[ " ${extra[*]} " == *" --dry-run "* ]]; then
+      step "$file" "${evaluation[@]}" -- "${only[@]}" --only "seed=$seed"
+      continue
+    fi
+    # Read whole before the first run starts: a run's commands must not read the list on standard input.
+    mapfile -t runs < <(runs_to_train "$file" "${only[@]}" --only "seed=$seed")
+    for run in "${runs[@]}"; do
+      IFS=/ read -r task method points rest <<<"$run"
+      step "$file" "${evaluation[@]}" -- "${only[@]}" --only "task=$task" --only "method=$method" \
+        --only "observed_points=${points#p}" --only "seed=$seed"
+    done
+    evaluate_kept "$name" "${evaluation[@]}"
+  done
 }
 
 # The steps are one function, read whole before it runs: editing this file while it runs (bash reads a
@@ -87,12 +126,12 @@ main() {
   #    so this option's median is below 0.9 whatever seed 2 does: its seed 2 waits (step 11).
   seeds "0 1" experiments/exploration-v2.toml "${headline[@]}" -- --only task=diagonal-fold
   # 7. The v2 ablation's other methods.
-  each_seed experiments/ablation-v2.toml --
+  each_run experiments/ablation-v2.toml --
   # 8. The v2 observation study (4 and 12 points; its 8-point runs are the ablation's).
-  each_seed experiments/observation-v2.toml --
+  each_run experiments/observation-v2.toml --
   # 9. Placing (unchanged in v2): the v1 ablation and observation study.
-  each_seed experiments/ablation.toml -- --only task=place-on-table
-  each_seed experiments/observation.toml -- --only task=place-on-table
+  each_run experiments/ablation.toml -- --only task=place-on-table
+  each_run experiments/observation.toml -- --only task=place-on-table
   # 10. The third seed of step 3.
   step experiments/exploration-v2.toml "${headline[@]}" -- --only task=sideways-fold --only seed=2
   # 11. The third seed of step 6.
