@@ -8,7 +8,7 @@ flips with small changes of the observation), the closest and the final distance
 and success; then a summary: how many episodes let go, the success of those that did and of those that
 held to the end, and how long after letting go the failures left the goal for good.
 
-    python scripts/grasp_timeline.py RUN [--episodes 20] [--seed 500] [--policy best|last|FILE]
+    python scripts/grasp_timeline.py RUN [--episodes 20] [--seed 500] [--policy best|last|selected|FILE]
 
 A policy that solves the task by holding the corner to the end and one that flings it and lets go can
 have the same test success at one epoch and very different futures; this tells them apart.
@@ -26,7 +26,8 @@ import torch
 
 import dynacloth  # noqa: F401  (registers the environments)
 from dynacloth.envs.base import goal_distance
-from dynacloth.training.checkpoint import BEST_POLICY_FILE, LAST_POLICY_FILE, load_policy
+from dynacloth.training.checkpoint import load_policy
+from dynacloth.training.evaluate import POLICY_NAMES, resolve_policy_file
 from dynacloth.training.rollout import EVAL_STREAM, env_horizon, episode_seed
 from dynacloth.training.run_info import read_params
 
@@ -54,17 +55,9 @@ class GraspRecord:
     """Largest goal-point distance at the last step (m)."""
 
 
-def policy_path(run_dir: Path, policy: str) -> Path:
-    names = {"best": BEST_POLICY_FILE, "last": LAST_POLICY_FILE}
-    path = run_dir / names[policy] if policy in names else Path(policy)
-    if not path.is_file():
-        raise FileNotFoundError(f"no policy file {path}")
-    return path
-
-
 def grasp_timeline(run_dir: Path, episodes: int, seed: int, policy: str = "best") -> list[GraspRecord]:
     params = read_params(run_dir)
-    agent, _ = load_policy(policy_path(run_dir, policy))
+    agent, _ = load_policy(resolve_policy_file(run_dir, policy if policy in POLICY_NAMES else Path(policy)))
     env = gym.make(params["env_id"], **params["env_kwargs"])
     if not getattr(env.unwrapped, "grip_action", False):
         raise ValueError(f"{params['env_id']} has no grip command: its grippers hold the cloth throughout")
@@ -153,7 +146,7 @@ def main() -> None:
     parser.add_argument("run", type=Path, help="a run folder (params.json and a policy file)")
     parser.add_argument("--episodes", type=int, default=20)
     parser.add_argument("--seed", type=int, default=500, help="evaluation seed, as dynacloth evaluate's")
-    parser.add_argument("--policy", default="best", help="best, last or a policy file")
+    parser.add_argument("--policy", default="best", help="best, last, selected or a policy file")
     args = parser.parse_args()
     if args.episodes < 1:
         parser.error("--episodes must be at least 1")

@@ -107,7 +107,7 @@ def evaluate(
     if n_envs < 1:
         raise ValueError(f"n_envs must be at least 1, got {n_envs}")
     action_noise = check_noise_std(action_noise, "action_noise")
-    policy_file = _policy_file(run_dir, policy)
+    policy_file = resolve_policy_file(run_dir, policy)
     params = read_params(run_dir)
     agent, policy_info = load_policy(policy_file)
     seed = agent.config.seed if seed is None else seed
@@ -171,7 +171,8 @@ POLICY_NAMES = {
 """evaluate()'s policy names, each with the files it reads, the first present."""
 
 
-def _policy_file(run_dir: Path, policy: str | os.PathLike[str]) -> Path:
+def resolve_policy_file(run_dir: Path, policy: str | os.PathLike[str]) -> Path:
+    """The file evaluate() plays for a policy name (POLICY_NAMES) or a policy file's path."""
     if not isinstance(policy, str):
         if not Path(policy).is_file():
             raise FileNotFoundError(f"no such policy file: {policy}")
