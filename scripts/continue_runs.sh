@@ -18,6 +18,14 @@ dynacloth=${DYNACLOTH:-.venv/bin/dynacloth}
 python=${PYTHON:-.venv/bin/python}
 extra=("$@")
 
+dry_run() {  # whether this invocation only lists the steps' runs
+  [[ " ${extra[*]} " == *" --dry-run "* ]]
+}
+
+sweep_name() {  # sweep_name SWEEP_FILE: its name field, the folder its runs go under
+  sed -n 's/^name = "\(.*\)"/\1/p' "$1"
+}
+
 step() {  # step SWEEP_FILE [EVALUATE_RUNS_OPTION ...] -- [--only FIELD=VALUE ...]
   local file=$1
   shift
@@ -25,11 +33,11 @@ step() {  # step SWEEP_FILE [EVALUATE_RUNS_OPTION ...] -- [--only FIELD=VALUE ..
   while [[ $1 != -- ]]; do evaluation+=("$1"); shift; done
   shift
   local name
-  name=$(sed -n 's/^name = "\(.*\)"/\1/p' "$file")
+  name=$(sweep_name "$file")
   echo "== $file $*"
   "$dynacloth" sweep "$file" --engine local --out runs/sweeps --kept results/sweeps --no-progress "$@" \
     "${extra[@]}"
-  if [[ " ${extra[*]} " == *" --dry-run "* ]]; then
+  if dry_run; then
     return
   fi
   # A fresh machine's sweep writes only its summary here when every run is kept: nothing to evaluate.
@@ -83,9 +91,9 @@ each_run() {  # each_run SWEEP_FILE [EVALUATE_RUNS_OPTION ...] -- [--only FIELD=
   while [[ $1 != -- ]]; do evaluation+=("$1"); shift; done
   shift
   local only=("$@") runs name
-  name=$(sed -n 's/^name = "\(.*\)"/\1/p' "$file")
+  name=$(sweep_name "$file")
   for seed in 0 1 2; do
-    if [[ " ${extra[*]} " == *" --dry-run "* ]]; then
+    if dry_run; then
       step "$file" "${evaluation[@]}" -- "${only[@]}" --only "seed=$seed"
       continue
     fi
@@ -96,14 +104,16 @@ each_run() {  # each_run SWEEP_FILE [EVALUATE_RUNS_OPTION ...] -- [--only FIELD=
       step "$file" "${evaluation[@]}" -- "${only[@]}" --only "task=$task" --only "method=$method" \
         --only "observed_points=${points#p}" --only "seed=$seed"
     done
-    evaluate_kept "$name" "${evaluation[@]}"
+    if ((${#runs[@]} == 0)); then  # each step above evaluates the kept copies; without one, do it here
+      evaluate_kept "$name" "${evaluation[@]}"
+    fi
   done
 }
 
 # The steps are one function, read whole before it runs: editing this file while it runs (bash reads a
 # script as it goes) cannot change what a running copy does next.
 main() {
-  if [[ " ${extra[*]} " != *" --dry-run "* ]]; then
+  if ! dry_run; then
     "$python" scripts/park_runs.py restore results/parked runs/sweeps
   fi
 
