@@ -30,6 +30,8 @@ UNSOLVED = 0.1
 """... and as not solved when at most this."""
 ROUNDING = 1e-9
 """Slack in those comparisons: a mean of test success rates (0.9, 0.7, 0.8) is 0.7999999999999999."""
+PAPER_SEEDS = 3
+"""Seeds the paper trains of each method and observation space; a cell with fewer is provisional."""
 SIGNIFICANCE = 0.05
 """Level of the test behind "randomisation hurts a dynamic task significantly" (the paper's word)."""
 TASK_NAMES = {
@@ -89,6 +91,8 @@ class Verdict:
     status: str
     """``supported``, ``not supported`` or ``not tested``."""
     evidence: str
+    short_of_seeds: bool = False
+    """A cell it rests on has fewer than the paper's PAPER_SEEDS seeds: the verdict may yet change."""
 
 
 Scores = dict[tuple[str, str], list[float]]
@@ -113,8 +117,17 @@ def _describe(scores: Scores, cells: list[tuple[str, str]]) -> str:
     for task, label in cells:
         value = _median(scores, task, label)
         name = TASK_NAMES.get(task, task)
-        parts.append(f"{name} {label}: " + ("no runs" if value is None else f"{value:.2f}"))
+        if value is None:
+            parts.append(f"{name} {label}: no runs")
+            continue
+        seeds = len(scores[(task, label)])
+        short = f" ({seeds} of {PAPER_SEEDS} seeds)" if seeds < PAPER_SEEDS else ""
+        parts.append(f"{name} {label}: {value:.2f}{short}")
     return "; ".join(parts)
+
+
+def _short_of_seeds(scores: Scores, cells: list[tuple[str, str]]) -> bool:
+    return any(len(scores.get(cell, [])) < PAPER_SEEDS for cell in cells)
 
 
 def _check(claim: str, cells: list[tuple[str, str]], scores: Scores, test: Callable[[list[float]], bool]):
@@ -128,7 +141,8 @@ def _check(claim: str, cells: list[tuple[str, str]], scores: Scores, test: Calla
             evidence += "; median final success so far: " + _describe(scores, present)
         return Verdict(claim, "not tested", evidence)
     status = "supported" if test([v for v in values if v is not None]) else "not supported"
-    return Verdict(claim, status, "median final success: " + _describe(scores, cells))
+    evidence = "median final success: " + _describe(scores, cells)
+    return Verdict(claim, status, evidence, short_of_seeds=_short_of_seeds(scores, cells))
 
 
 def method_claims(scores: Scores) -> list[Verdict]:
@@ -378,6 +392,12 @@ def write_report(
         caveat = (
             f" {len(unfinished)} of {len(all_runs)} runs stopped before their planned epochs (see Compute): "
             "verdicts that rest on them are provisional."
+        )
+    short = [v for v in verdicts if v.short_of_seeds]
+    if short:
+        caveat += (
+            f" Verdicts resting on a cell of fewer than the paper's {PAPER_SEEDS} seeds ({len(short)} of "
+            f"{len(verdicts)}, their seeds named in the evidence) are provisional too."
         )
     sections.append(
         f"A task is solved when its median final success (mean of the last {LAST_EPOCHS} epochs of each "

@@ -92,6 +92,20 @@ def test_an_untested_claim_names_the_missing_runs_and_shows_the_others() -> None
     )
 
 
+def test_a_claim_decided_on_fewer_seeds_than_the_papers_names_them_and_is_provisional(tmp_path) -> None:
+    from dynacloth.experiments.report import method_claims
+
+    verdicts = {v.claim: v for v in method_claims({("dynacloth/DiagonalFold", "ddpg-her"): [0.5]})}
+    verdict = verdicts["DDPG + HER solves the static task"]
+    assert verdict.status == "not supported" and verdict.short_of_seeds
+    assert verdict.evidence == "median final success: DiagonalFold ddpg-her: 0.50 (1 of 3 seeds)"
+
+    fake_run(tmp_path / "runs" / "her", DIAG, "ddpg-her", 0, [0.0, 0.5, 0.5, 0.5])
+    assert main(["report", "--ablation", str(tmp_path / "runs"), "--out", str(tmp_path / "report")]) == 0
+    report = (tmp_path / "report" / "report.md").read_text()
+    assert "a cell of fewer than the paper's 3 seeds (1 of 13, their seeds named" in report
+
+
 def test_runs_stopped_before_their_planned_epochs_are_flagged(tmp_path) -> None:
     fake_run(tmp_path / "runs" / "done", DIAG, "ddpg-her", 0, [0.0, 0.5, 0.9])
     fake_run(tmp_path / "runs" / "cut", DIAG, "ddpg-her", 1, [0.0, 0.2], planned_epochs=50)
@@ -147,7 +161,7 @@ def test_the_ablations_8_point_runs_serve_the_observation_study_and_count_once(t
     report = (tmp_path / "report" / "report.md").read_text()
     assert "over 6 runs" in report  # not 8: the two 8-point runs are listed once under Compute
     line = next(line for line in report.splitlines() if "as well as 4 on every task" in line)
-    assert "DiagonalFold 8 points: 0.75; DiagonalFold 4 points: 0.25" in line
+    assert "DiagonalFold 8 points: 0.75 (2 of 3 seeds); DiagonalFold 4 points: 0.25 (2 of 3 seeds)" in line
     # "every task": one task's runs cannot decide it, and the tasks without runs are named
     assert "**not tested**" in line and "no runs of SidewaysFold 8 points, SidewaysFold 4 points" in line
 
