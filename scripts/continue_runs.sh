@@ -125,7 +125,7 @@ main() {
   # 3. SidewaysFold-v2 without the random actions that spoil its training swings: with the paper's
   #    configuration its target is out of reach after seeds 0 and 1 (docs/results-v2.md). Seeds 0 and 1
   #    chose policies that solve 0.68 and 0.70, so this option's median is below 0.8 too whatever seed 2
-  #    does: its seed 2 waits until the studies are done (step 10).
+  #    does: its seed 2 waits until the studies are done (step 11).
   seeds "0 1" experiments/exploration-v2.toml "${headline[@]}" -- --only task=sideways-fold
   # 4. SidewaysFold-v2's seed 2 with the paper's configuration, for the studies.
   step experiments/ablation-v2.toml "${headline[@]}" -- --only method=ddpg-demo-her --only seed=2
@@ -133,18 +133,21 @@ main() {
   #    goal and the fold pushes it off (docs/results-v2.md).
   each_seed experiments/grip-v2.toml "${headline[@]}" --
   # 6. DiagonalFold-v2 without the random actions. Seeds 0 and 1 chose policies that solve 0.78 and 0.86,
-  #    so this option's median is below 0.9 whatever seed 2 does: its seed 2 waits (step 11).
+  #    so this option's median is below 0.9 whatever seed 2 does: its seed 2 waits (step 12).
   seeds "0 1" experiments/exploration-v2.toml "${headline[@]}" -- --only task=diagonal-fold
-  # 7. The v2 ablation's other methods.
+  # 7. More demonstrations: SidewaysFold-v2 with 100 instead of the paper's 20, whose training episodes add
+  #    few swings of their own (docs/results-v2.md); seed 0 first, the others if it helps.
+  seeds "0" experiments/demos-v2.toml "${headline[@]}" -- --only task=sideways-fold
+  # 8. The v2 ablation's other methods.
   each_run experiments/ablation-v2.toml --
-  # 8. The v2 observation study (4 and 12 points; its 8-point runs are the ablation's).
+  # 9. The v2 observation study (4 and 12 points; its 8-point runs are the ablation's).
   each_run experiments/observation-v2.toml --
-  # 9. Placing (unchanged in v2): the v1 ablation and observation study.
+  # 10. Placing (unchanged in v2): the v1 ablation and observation study.
   each_run experiments/ablation.toml -- --only task=place-on-table
   each_run experiments/observation.toml -- --only task=place-on-table
-  # 10. The third seed of step 3.
+  # 11. The third seed of step 3.
   step experiments/exploration-v2.toml "${headline[@]}" -- --only task=sideways-fold --only seed=2
-  # 11. The third seed of step 6.
+  # 12. The third seed of step 6.
   step experiments/exploration-v2.toml "${headline[@]}" -- --only task=diagonal-fold --only seed=2
 }
 

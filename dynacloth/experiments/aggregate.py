@@ -102,8 +102,9 @@ def aggregate(
     confidence: float = 0.95,
     seed: int = 0,
 ) -> list[AggregateRow]:
-    """Per value of ``group_by`` (``method``, ``observed_points`` or a DDPGConfig field), in first-seen
-    order: the mean and IQM of the runs' scores over all tasks, each with a stratified-bootstrap interval."""
+    """Per value of ``group_by`` (``method``, ``observed_points``, ``demo_episodes`` or a DDPGConfig
+    field), in first-seen order: the mean and IQM of the runs' scores over all tasks, each with a
+    stratified-bootstrap interval."""
     check_group_by(group_by)
     if not runs:
         raise ValueError("aggregate: no runs given")

@@ -21,7 +21,7 @@ from dynacloth.training.logger import PROGRESS_FILE, read_progress
 from dynacloth.training.run_info import FIELDS_ADDED_LATER, current_config
 
 CONFIG_FIELDS = {spec.name: spec for spec in dataclasses.fields(DDPGConfig)}
-GROUP_FIELDS: tuple[str, ...] = ("method", "observed_points")
+GROUP_FIELDS: tuple[str, ...] = ("method", "observed_points", "demo_episodes")
 """The grouping fields with labels of their own; any other DDPGConfig field (``random_eps``) groups too."""
 SUCCESS_COLUMN = "test/success_rate"
 
@@ -44,6 +44,8 @@ class RunCurve:
     the run is unfinished."""
     config: dict = field(default_factory=dict)
     """Its DDPGConfig as params.json records it, with the values older runs ran fields added later with."""
+    demo_episodes: int | None = None
+    """Demonstrations the run trained with (params.json's demo_episodes); None for a method without."""
 
     @property
     def finished(self) -> bool:
@@ -93,6 +95,7 @@ def read_run(run_dir: str | Path) -> RunCurve:
         cpu_seconds=_total_cpu_seconds(rows),
         planned_epochs=_planned_epochs(run_dir, config),
         config={**FIELDS_ADDED_LATER, **config},
+        demo_episodes=params.get("demo_episodes"),
     )
 
 
@@ -150,7 +153,9 @@ def check_group_by(group_by: str) -> str:
     return group_by
 
 
-GROUP_BY_HELP = "method (default), observed_points, or a DDPGConfig field other than seed, e.g. random_eps"
+GROUP_BY_HELP = (
+    "method (default), observed_points, demo_episodes, or a DDPGConfig field other than seed, e.g. random_eps"
+)
 
 
 def group_by_argument(text: str) -> str:
@@ -167,6 +172,8 @@ def group_label(run: RunCurve, group_by: str) -> str:
         return run.method
     if group_by == "observed_points":
         return f"{run.observed_points} points"
+    if group_by == "demo_episodes":
+        return "no demos" if run.demo_episodes is None else f"{run.demo_episodes} demos"
     value = run.config.get(group_by, CONFIG_FIELDS[group_by].default)
     return f"{group_by}={value}"
 

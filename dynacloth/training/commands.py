@@ -36,6 +36,14 @@ def add_train_parser(subparsers: Any) -> argparse.ArgumentParser:
         help="cloth nodes in the observation (passed to the env as observed_points)",
     )
     parser.add_argument("--demos", type=Path, default=None, help="demonstration .npz (demo methods)")
+    parser.add_argument(
+        "--demo-episodes",
+        type=int,
+        default=None,
+        metavar="N",
+        help=f"record N demonstrations instead of the paper's {DEFAULT_DEMO_EPISODES} (demo methods, "
+        "without --demos)",
+    )
     parser.add_argument("--resume", action="store_true", help="continue the run in --out from its checkpoint")
     parser.add_argument("--n-rollout-envs", type=int, default=DDPGConfig.n_rollout_envs)
     parser.add_argument("--device", choices=("cpu", "cuda", "auto"), default=DDPGConfig.device)
@@ -165,8 +173,12 @@ def require_registered(task: str, env_id: str) -> None:
         raise ValueError(f"{env_id} is not a registered Gymnasium id")
 
 
-def default_demos(env_id: str, env_kwargs: dict[str, Any], seed: int) -> EpisodeBatch | Path:
-    """dynacloth.demos.record_default_demos(...) if the demonstrators provide it; ValueError if not."""
+def default_demos(
+    env_id: str, env_kwargs: dict[str, Any], seed: int, n_episodes: int = DEFAULT_DEMO_EPISODES
+) -> EpisodeBatch | Path:
+    """dynacloth.demos.record_default_demos(...) if the demonstrators provide it; ValueError if not.
+    A recording of n episodes begins with the n - 1 episodes' recording (the same seed's tries, in order)."""
+    check_demo_episodes(n_episodes)
     try:
         from dynacloth.demos import record_default_demos  # type: ignore[attr-defined]
     except ImportError as error:
@@ -174,12 +186,19 @@ def default_demos(env_id: str, env_kwargs: dict[str, Any], seed: int) -> Episode
             f"no scripted demonstrator is available for {env_id} ({error}); "
             "pass --demos PATH to a demonstration .npz"
         ) from error
-    recorded = record_default_demos(env_id, env_kwargs, n_episodes=DEFAULT_DEMO_EPISODES, seed=seed)
+    recorded = record_default_demos(env_id, env_kwargs, n_episodes=n_episodes, seed=seed)
     if isinstance(recorded, EpisodeBatch | str | Path):
         return Path(recorded) if isinstance(recorded, str) else recorded
     if isinstance(recorded, Mapping):
         return EpisodeBatch(**{key: recorded[key] for key in EpisodeBatch._fields})
     raise ValueError(f"record_default_demos returned {type(recorded).__name__}, not demonstrations")
+
+
+def check_demo_episodes(n_episodes: Any) -> int:
+    """n_episodes itself if it is a number of demonstrations to record (an int >= 1), else ValueError."""
+    if isinstance(n_episodes, bool) or not isinstance(n_episodes, int) or n_episodes < 1:
+        raise ValueError(f"demo_episodes: must be an integer >= 1, got {n_episodes!r}")
+    return n_episodes
 
 
 def config_from_args(args: argparse.Namespace) -> DDPGConfig:
@@ -210,13 +229,29 @@ def run_train(args: argparse.Namespace) -> int:
         check_run_dir_free(args.out)
         if args.demos is not None and not config.use_demos:
             raise ValueError(f"--demos was given, but method {config.method} uses no demonstrations")
+        n_demos = args.demo_episodes
+        if n_demos is not None:
+            if not config.use_demos:
+                raise ValueError(
+                    f"--demo-episodes was given, but method {config.method} uses no demonstrations"
+                )
+            if args.demos is not None:
+                raise ValueError(
+                    "--demo-episodes records demonstrations; --demos names a file of them: give one"
+                )
+            check_demo_episodes(n_demos)
         env_id = resolve_env_id(args.task)
         require_registered(args.task, env_id)
         env_kwargs = {} if args.observed_points is None else {"observed_points": args.observed_points}
         demos: EpisodeBatch | Path | None = None
         resuming = args.resume and (args.out / CHECKPOINT_FILE).exists()
         if config.use_demos and not resuming:
-            demos = args.demos if args.demos is not None else default_demos(env_id, env_kwargs, args.seed)
+            n_demos = DEFAULT_DEMO_EPISODES if n_demos is None else n_demos
+            demos = (
+                args.demos
+                if args.demos is not None
+                else default_demos(env_id, env_kwargs, args.seed, n_demos)
+            )
         result = train(
             env_id,
             config,

@@ -77,6 +77,20 @@ def test_group_by_observed_points(tmp_path):
     assert [g.label for g in groups] == ["4 points", "8 points"]
 
 
+def test_group_by_demo_episodes_reads_what_each_run_trained_with(tmp_path):
+    for name, method, demos in (
+        ("d20", "ddpg-demo-her", 20),
+        ("d100", "ddpg-demo-her", 100),
+        ("her", "ddpg-her", None),
+    ):
+        run = fake_run(tmp_path / name, "dynacloth/SidewaysFold-v2", method, 0, [0.1])
+        params = json.loads((run / "params.json").read_text())
+        params["demo_episodes"] = demos  # as train() records it: None without demonstrations
+        (run / "params.json").write_text(json.dumps(params))
+    groups = group_curves([read_run(p) for p in find_runs([tmp_path])], group_by="demo_episodes")
+    assert sorted(g.label for g in groups) == ["100 demos", "20 demos", "no demos"]
+
+
 def test_group_by_a_config_field_reads_params_and_the_defaults_of_older_runs(tmp_path, capsys):
     for seed, random_eps in enumerate((0.0, 0.1, 0.0)):
         run = fake_run(

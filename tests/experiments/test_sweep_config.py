@@ -126,6 +126,14 @@ def test_scheduler_needs_come_from_the_config(tmp_path):
         ({"version": "v9"}, {}, r"version: must be one of \['v0', 'v1', 'v2'\], got 'v9'"),
         ({}, {"env_kwargs": {"observed_points": 4}}, r"observed_points has its own key"),
         ({}, {"demos": {"sideways-fold": "d.npz"}}, r"demos: \['sideways-fold'\] are not among tasks"),
+        ({"demo_episodes": 0}, {}, r"demo_episodes: must be an integer >= 1, got 0"),
+        ({"demo_episodes": 2.5}, {}, r"demo_episodes: must be int"),
+        ({"demo_episodes": 100}, {}, r"demo_episodes = 100: no method uses demonstrations"),
+        (
+            {"demo_episodes": 100, "methods": ["ddpg-demo"]},
+            {"demos": {ENV_ID: "d.npz"}},
+            r"demo_episodes = 100: every task has a demos file",
+        ),
         ({}, {"task_set.sideways-fold": {"polyak": 0.5}}, r"task_set: \['sideways-fold'\] are not among"),
         ({}, {f'task_set."{ENV_ID}"': {"seed": 1}}, r"seed has its own sweep key"),
         ({}, {f'task_set."{ENV_ID}"': {"gamma": 2.0}}, rf"task {ENV_ID}, method ddpg-her: DDPGConfig.gamma"),
@@ -187,6 +195,7 @@ def test_demo_paths_are_relative_to_the_sweep_file(tmp_path):
         ("observation-v2.toml", 12, {"ddpg-demo-her"}, {4, 12}, {"v2"}),
         ("exploration-v2.toml", 6, {"ddpg-demo-her"}, {8}, {"v2"}),
         ("grip-v2.toml", 3, {"ddpg-demo-her"}, {8}, {"v2"}),
+        ("demos-v2.toml", 6, {"ddpg-demo-her"}, {8}, {"v2"}),
         ("smoke.toml", 2, {"ddpg-her", "ddpg-demo-her"}, {8}, {"v2"}),
     ],
 )
@@ -202,3 +211,4 @@ def test_the_shipped_studies_expand_as_described(tmp_path, file, runs, methods, 
     assert collectors == {(task, 2 if task == "place-on-table" else 1) for task in sweep.tasks}
     assert {spec.config.random_eps for spec in specs} == ({0.0} if file == "exploration-v2.toml" else {0.1})
     assert {spec.config.penalise_grip for spec in specs} == {file != "grip-v2.toml"}
+    assert {spec.demo_episodes for spec in specs} == {100 if file == "demos-v2.toml" else 20}

@@ -190,14 +190,19 @@ def test_demo_runs_use_the_configured_demonstration_file(tmp_path):
 def test_demo_runs_without_a_file_record_the_default_demos(tmp_path, monkeypatch):
     calls = []
 
-    def fake_default_demos(env_id, env_kwargs, seed):
-        calls.append((env_id, env_kwargs, seed))
+    def fake_default_demos(env_id, env_kwargs, seed, n_episodes):
+        calls.append((env_id, env_kwargs, seed, n_episodes))
         return record_demos(n_episodes=3, seed=seed)
 
     monkeypatch.setattr("dynacloth.training.commands.default_demos", fake_default_demos)
     path = write_sweep(tmp_path, methods=["ddpg-demo"], seeds=[4], epochs=1)
     [status] = run_sweep(expand_sweep(load_sweep(path), tmp_path), "local", progress_bar=False)
-    assert status.status == "finished" and calls == [(ENV_ID, {}, 4)]
+    assert status.status == "finished" and calls == [(ENV_ID, {}, 4, 20)]
+    # More demonstrations, a named option: the sweep's demo_episodes is what the run records.
+    (tmp_path / "more").mkdir()
+    path = write_sweep(tmp_path / "more", methods=["ddpg-demo"], seeds=[4], epochs=1, demo_episodes=5)
+    [status] = run_sweep(expand_sweep(load_sweep(path), tmp_path / "more"), "local", progress_bar=False)
+    assert status.status == "finished" and calls[1:] == [(ENV_ID, {}, 4, 5)]
 
 
 def test_dry_run_lists_the_runs_and_trains_nothing(tmp_path, capsys):

@@ -1,4 +1,5 @@
 import argparse
+import json
 import sys
 import types
 
@@ -156,6 +157,25 @@ def test_recorded_default_demos_are_used_when_the_demonstrators_provide_them(
     argv = ["train", "--task", ENV_ID, "--method", "ddpg-demo-her", "--epochs", "1", "--seed", "3"]
     assert run([*argv, "--out", str(tmp_path / "r"), "--no-progress"]) == 0
     assert calls == [(ENV_ID, {}, 20, 3)]
+    assert run([*argv, "--out", str(tmp_path / "more"), "--no-progress", "--demo-episodes", "7"]) == 0
+    assert calls[1:] == [(ENV_ID, {}, 7, 3)]
+    params = json.loads((tmp_path / "more" / "params.json").read_text())
+    assert params["demo_episodes"] == 2  # what the (fake) demonstrators gave, not what was asked
+
+
+@pytest.mark.parametrize(
+    ("extra", "message"),
+    [
+        (["--demo-episodes", "0"], "demo_episodes: must be an integer >= 1, got 0"),
+        (["--demo-episodes", "5", "--method", "ddpg-her"], "method ddpg-her uses no demonstrations"),
+        (["--demo-episodes", "5", "--demos", "d.npz"], "--demo-episodes records demonstrations"),
+    ],
+)
+def test_a_demonstration_count_that_cannot_be_recorded_is_refused(tmp_path, capsys, extra, message):
+    argv = ["train", "--task", ENV_ID, "--epochs", "1", "--out", str(tmp_path / "r"), *extra]
+    assert run(argv) == 2
+    assert message in capsys.readouterr().err
+    assert not (tmp_path / "r").exists()
 
 
 def test_set_overrides_reach_the_config_and_bad_ones_are_refused(tmp_path, capsys):

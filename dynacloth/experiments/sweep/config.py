@@ -16,6 +16,7 @@ from typing import Any
 
 from dynacloth.agents.config import METHODS, DDPGConfig, parse_overrides
 from dynacloth.sim.versions import VERSIONS
+from dynacloth.training.commands import DEFAULT_DEMO_EPISODES, check_demo_episodes
 
 try:
     import tomllib
@@ -34,6 +35,7 @@ SWEEP_KEYS: tuple[str, ...] = (
     "register",
     "env_kwargs",
     "demos",
+    "demo_episodes",
     "set",
     "task_set",
     "grid",
@@ -73,6 +75,9 @@ class SweepConfig:
     """Fixed keyword arguments of every gym.make (observed_points comes from its own key)."""
     demos: dict[str, Path] = field(default_factory=dict)
     """Demonstration file per task for the demo methods; tasks not named record the default demos."""
+    demo_episodes: int = DEFAULT_DEMO_EPISODES
+    """Demonstrations recorded for the demo methods' runs of tasks without a file in ``demos`` (the
+    paper's 20 by default; more is a named option)."""
     fixed: dict[str, Any] = field(default_factory=dict)
     """The [set] table: DDPGConfig fields shared by every run."""
     task_fixed: dict[str, dict[str, Any]] = field(default_factory=dict)
@@ -111,6 +116,15 @@ class SweepConfig:
             raise ValueError(f"max_hours_per_run: must be a positive number, got {hours!r}")
         if "observed_points" in self.env_kwargs:
             raise ValueError("env_kwargs: observed_points has its own key; set observed_points = [...]")
+        check_demo_episodes(self.demo_episodes)
+        if self.demo_episodes != DEFAULT_DEMO_EPISODES:
+            if not any(DDPGConfig(method=method).use_demos for method in self.methods):
+                raise ValueError(f"demo_episodes = {self.demo_episodes}: no method uses demonstrations")
+            if set(self.demos) == set(self.tasks):
+                raise ValueError(
+                    f"demo_episodes = {self.demo_episodes}: every task has a demos file, "
+                    "so nothing is recorded"
+                )
         unknown_tasks = sorted(set(self.demos) - set(self.tasks))
         if unknown_tasks:
             raise ValueError(f"demos: {unknown_tasks} are not among tasks {list(self.tasks)}")
@@ -198,6 +212,7 @@ def sweep_from_table(table: dict[str, Any], default_name: str, base_dir: Path) -
         demos={
             task: base_dir / _require_str(f"demos.{task}", p) for task, p in _table(table, "demos").items()
         },
+        demo_episodes=_typed(table, "demo_episodes", int, DEFAULT_DEMO_EPISODES),
         fixed=_field_table(_table(table, "set"), "set"),
         task_fixed={
             task: _field_table(_table(_table(table, "task_set"), task, "task_set."), f"task_set.{task}")

@@ -14,7 +14,7 @@ from typing import Any
 
 from dynacloth.agents.config import DDPGConfig
 from dynacloth.experiments.sweep.config import SweepConfig
-from dynacloth.training.commands import resolve_env_id
+from dynacloth.training.commands import DEFAULT_DEMO_EPISODES, resolve_env_id
 
 
 @dataclass(frozen=True)
@@ -31,7 +31,9 @@ class RunSpec:
     env_kwargs: dict[str, Any]
     config: DDPGConfig
     demos: Path | None = None
-    """Demonstration file for a demo method; None: record the default demos when the run starts."""
+    """Demonstration file for a demo method; None: record demo_episodes of them when the run starts."""
+    demo_episodes: int = DEFAULT_DEMO_EPISODES
+    """Demonstrations a demo method's run records when it has no file (``demos``)."""
     max_seconds: float | None = None
     """Wall-time budget over all invocations together; None: no limit."""
     register: tuple[str, ...] = ()
@@ -106,6 +108,7 @@ def expand_sweep(
                 env_kwargs=env_kwargs,
                 config=config,
                 demos=sweep.demos.get(task) if config.use_demos else None,
+                demo_episodes=sweep.demo_episodes,
                 max_seconds=max_seconds,
                 register=sweep.register,
                 point={"task": task, "method": method, "observed_points": points, **grid_point, "seed": seed},

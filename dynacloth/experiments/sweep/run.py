@@ -115,7 +115,9 @@ def _train_within_budget(spec: RunSpec, elapsed: Callable[[], float], spent_befo
     demos = None
     if spec.config.use_demos and not (spec.run_dir / CHECKPOINT_FILE).exists():
         # The same default as `dynacloth train`: recorded per run seed when no file is configured.
-        demos = spec.demos or default_demos(spec.env_id, spec.env_kwargs, spec.config.seed)
+        demos = spec.demos or default_demos(
+            spec.env_id, spec.env_kwargs, spec.config.seed, spec.demo_episodes
+        )
     while True:
         if spec.max_seconds is not None and spent_before + elapsed() >= spec.max_seconds and done < n_epochs:
             stopped = _status(spec, STOPPED_BY_BUDGET, elapsed(), spent_before + elapsed(), epochs=done)
