@@ -221,6 +221,7 @@ def config_from_args(args: argparse.Namespace) -> DDPGConfig:
 def run_train(args: argparse.Namespace) -> int:
     # Lazy imports keep `dynacloth --help` from loading torch.
     from dynacloth.training.checkpoint import CHECKPOINT_FILE
+    from dynacloth.training.run_info import check_recorded_demos
     from dynacloth.training.run_lock import RunInUseError, check_run_dir_free
     from dynacloth.training.train import train
 
@@ -245,6 +246,8 @@ def run_train(args: argparse.Namespace) -> int:
         env_kwargs = {} if args.observed_points is None else {"observed_points": args.observed_points}
         demos: EpisodeBatch | Path | None = None
         resuming = args.resume and (args.out / CHECKPOINT_FILE).exists()
+        if resuming and n_demos is not None:
+            check_recorded_demos(args.out, n_demos)
         if config.use_demos and not resuming:
             n_demos = DEFAULT_DEMO_EPISODES if n_demos is None else n_demos
             demos = (

@@ -134,6 +134,21 @@ def read_params(run_dir: Path) -> dict[str, Any]:
     return json.loads(path.read_text())
 
 
+def check_recorded_demos(run_dir: Path, n_episodes: int) -> None:
+    """ValueError if run_dir holds a run that recorded its own demonstrations (no file named) and did not
+    record n_episodes of them: a resume trains on the run's own demonstrations, never on a new count."""
+    path = run_dir / PARAMS_FILE
+    if not path.is_file():
+        return
+    params = json.loads(path.read_text())
+    recorded = params.get("demo_episodes")
+    if params.get("demos") is None and recorded is not None and recorded != n_episodes:
+        raise ValueError(
+            f"cannot resume {run_dir}: it recorded {recorded} demonstrations, not {n_episodes}; "
+            "a new number of demonstrations needs a new run folder"
+        )
+
+
 def _write_json(path: Path, data: dict[str, Any]) -> None:
     """Write through a temporary file and rename it, so a kill never leaves a half-written file."""
     temporary = path.with_name(path.name + ".tmp")

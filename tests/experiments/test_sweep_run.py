@@ -192,7 +192,7 @@ def test_demo_runs_without_a_file_record_the_default_demos(tmp_path, monkeypatch
 
     def fake_default_demos(env_id, env_kwargs, seed, n_episodes):
         calls.append((env_id, env_kwargs, seed, n_episodes))
-        return record_demos(n_episodes=3, seed=seed)
+        return record_demos(n_episodes=n_episodes, seed=seed)
 
     monkeypatch.setattr("dynacloth.training.commands.default_demos", fake_default_demos)
     path = write_sweep(tmp_path, methods=["ddpg-demo"], seeds=[4], epochs=1)
@@ -203,6 +203,16 @@ def test_demo_runs_without_a_file_record_the_default_demos(tmp_path, monkeypatch
     path = write_sweep(tmp_path / "more", methods=["ddpg-demo"], seeds=[4], epochs=1, demo_episodes=5)
     [status] = run_sweep(expand_sweep(load_sweep(path), tmp_path / "more"), "local", progress_bar=False)
     assert status.status == "finished" and calls[1:] == [(ENV_ID, {}, 4, 5)]
+    # Resumed for a longer schedule, it keeps its 5; asked for another number, it refuses.
+    for n_demos, state in ((6, "failed"), (5, "finished")):
+        path = write_sweep(
+            tmp_path / "more", methods=["ddpg-demo"], seeds=[4], epochs=2, demo_episodes=n_demos
+        )
+        [status] = run_sweep(expand_sweep(load_sweep(path), tmp_path / "more"), "local", progress_bar=False)
+        assert status.status == state
+        if state == "failed":
+            assert "it recorded 5 demonstrations, not 6" in status.error
+    assert calls[2:] == [] and len(read_progress(Path(status.run_dir) / "progress.csv")) == 2
 
 
 def test_dry_run_lists_the_runs_and_trains_nothing(tmp_path, capsys):

@@ -143,13 +143,13 @@ def test_demo_file_from_the_command_line(tmp_path, small_runs):
 
 
 def test_recorded_default_demos_are_used_when_the_demonstrators_provide_them(
-    tmp_path, small_runs, monkeypatch
+    tmp_path, small_runs, monkeypatch, capsys
 ):
     calls = []
 
     def record_default_demos(env_id, env_kwargs, n_episodes, seed):
         calls.append((env_id, env_kwargs, n_episodes, seed))
-        return record_demos(n_episodes=2, seed=seed)
+        return record_demos(n_episodes=n_episodes, seed=seed)
 
     fake = types.ModuleType("dynacloth.demos")
     fake.record_default_demos = record_default_demos
@@ -160,7 +160,12 @@ def test_recorded_default_demos_are_used_when_the_demonstrators_provide_them(
     assert run([*argv, "--out", str(tmp_path / "more"), "--no-progress", "--demo-episodes", "7"]) == 0
     assert calls[1:] == [(ENV_ID, {}, 7, 3)]
     params = json.loads((tmp_path / "more" / "params.json").read_text())
-    assert params["demo_episodes"] == 2  # what the (fake) demonstrators gave, not what was asked
+    assert params["demo_episodes"] == 7
+    # A resume trains on the run's own demonstrations: asking it for another number is refused.
+    resume = [*argv, "--out", str(tmp_path / "more"), "--no-progress", "--resume", "--epochs", "2"]
+    assert run([*resume, "--demo-episodes", "8"]) == 2
+    assert "it recorded 7 demonstrations, not 8" in capsys.readouterr().err
+    assert len(read_progress(tmp_path / "more" / "progress.csv")) == 1
 
 
 @pytest.mark.parametrize(

@@ -28,7 +28,7 @@ from dynacloth.experiments.sweep.status import (
     write_status,
 )
 from dynacloth.training.logger import PROGRESS_FILE, read_progress
-from dynacloth.training.run_info import PARAMS_FILE
+from dynacloth.training.run_info import PARAMS_FILE, check_recorded_demos
 
 SUCCESS_COLUMN = "test/success_rate"
 
@@ -113,6 +113,8 @@ def _train_within_budget(spec: RunSpec, elapsed: Callable[[], float], spent_befo
     done = len(progress_rows(spec.run_dir))
     write_status(spec.run_dir, _status(spec, RUNNING, elapsed(), spent_before + elapsed(), epochs=done))
     demos = None
+    if spec.config.use_demos and spec.demos is None:
+        check_recorded_demos(spec.run_dir, spec.demo_episodes)
     if spec.config.use_demos and not (spec.run_dir / CHECKPOINT_FILE).exists():
         # The same default as `dynacloth train`: recorded per run seed when no file is configured.
         demos = spec.demos or default_demos(
