@@ -6,6 +6,7 @@ import dataclasses
 import json
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 import dynacloth.experiments.sweep.engine as sweep_engine
@@ -14,9 +15,9 @@ from dynacloth.cli import main
 from dynacloth.experiments.sweep.config import load_sweep
 from dynacloth.experiments.sweep.engine import run_sweep
 from dynacloth.experiments.sweep.plan import expand_sweep
-from dynacloth.experiments.sweep.run import run_one
+from dynacloth.experiments.sweep.run import recorded_demos, run_one
 from dynacloth.experiments.sweep.status import read_status
-from dynacloth.replay.demos import save_demos
+from dynacloth.replay.demos import load_demos, save_demos
 from dynacloth.training.logger import read_progress
 from dynacloth.training.run_info import current_config
 from tests.experiments.sweep_files import write_sweep
@@ -213,6 +214,30 @@ def test_demo_runs_without_a_file_record_the_default_demos(tmp_path, monkeypatch
         if state == "failed":
             assert "it recorded 5 demonstrations, not 6" in status.error
     assert calls[2:] == [] and len(read_progress(Path(status.run_dir) / "progress.csv")) == 2
+
+
+def test_demonstrations_recorded_before_a_stop_are_read_back_not_recorded_again(tmp_path, monkeypatch):
+    calls = []
+
+    def fake_default_demos(env_id, env_kwargs, seed, n_episodes):
+        calls.append(n_episodes)
+        return record_demos(n_episodes=n_episodes, seed=len(calls))  # each recording differs
+
+    monkeypatch.setattr("dynacloth.training.commands.default_demos", fake_default_demos)
+    path = write_sweep(tmp_path, methods=["ddpg-demo"], epochs=1, demo_episodes=4)
+    [spec] = expand_sweep(load_sweep(path), tmp_path)
+    spec.run_dir.mkdir(parents=True)
+    first = recorded_demos(spec)  # what a run killed before its first checkpoint leaves behind
+    assert calls == [4]
+    [status] = run_sweep([spec], "local", progress_bar=False)
+    assert status.status == "finished" and calls == [4]
+    trained_on = load_demos(spec.run_dir / "demos.npz")
+    np.testing.assert_array_equal(trained_on.action, first.action)
+    # A file recorded for another count (or another seed, env or kwargs) is not taken: it records afresh.
+    other = dataclasses.replace(spec, run_dir=tmp_path / "other", demo_episodes=3)
+    other.run_dir.mkdir()
+    save_demos(other.run_dir / "demos.npz", first, metadata={"recorded_for": {"n_episodes": 4}})
+    assert recorded_demos(other).n_episodes == 3 and calls == [4, 3]
 
 
 def test_dry_run_lists_the_runs_and_trains_nothing(tmp_path, capsys):

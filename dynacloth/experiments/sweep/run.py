@@ -27,6 +27,7 @@ from dynacloth.experiments.sweep.status import (
     read_status,
     write_status,
 )
+from dynacloth.replay.episode import EpisodeBatch
 from dynacloth.training.logger import PROGRESS_FILE, read_progress
 from dynacloth.training.run_info import PARAMS_FILE, check_recorded_demos
 
@@ -106,7 +107,6 @@ def _train_within_budget(spec: RunSpec, elapsed: Callable[[], float], spent_befo
     n_epochs on every resume) until the run is done or the budget is spent. No epoch starts after the
     budget is spent, so a run overruns its budget by at most one epoch."""
     from dynacloth.training.checkpoint import CHECKPOINT_FILE
-    from dynacloth.training.commands import default_demos
     from dynacloth.training.train import train
 
     n_epochs = spec.config.n_epochs
@@ -116,10 +116,7 @@ def _train_within_budget(spec: RunSpec, elapsed: Callable[[], float], spent_befo
     if spec.config.use_demos and spec.demos is None:
         check_recorded_demos(spec.run_dir, spec.demo_episodes)
     if spec.config.use_demos and not (spec.run_dir / CHECKPOINT_FILE).exists():
-        # The same default as `dynacloth train`: recorded per run seed when no file is configured.
-        demos = spec.demos or default_demos(
-            spec.env_id, spec.env_kwargs, spec.config.seed, spec.demo_episodes
-        )
+        demos = spec.demos or recorded_demos(spec)
     while True:
         if spec.max_seconds is not None and spent_before + elapsed() >= spec.max_seconds and done < n_epochs:
             stopped = _status(spec, STOPPED_BY_BUDGET, elapsed(), spent_before + elapsed(), epochs=done)
@@ -144,6 +141,34 @@ def _train_within_budget(spec: RunSpec, elapsed: Callable[[], float], spent_befo
         )
         if state == FINISHED:
             return status
+
+
+def recorded_demos(spec: RunSpec) -> EpisodeBatch | Path:
+    """The demonstrations a demo run without a file records: the same default as `dynacloth train`,
+    recorded per run seed. They are saved in the run folder before training starts, with what they were
+    recorded for, so that a run stopped before its first checkpoint (recording 100 demonstrations of a
+    dynamic task takes over an hour) reads them back instead of recording them again."""
+    from dynacloth.replay.demos import load_demos, read_demo_metadata, save_demos
+    from dynacloth.training.commands import default_demos
+    from dynacloth.training.train import DEMOS_FILE
+
+    path = spec.run_dir / DEMOS_FILE
+    recorded_for = {
+        "env_id": spec.env_id,
+        "env_kwargs": spec.env_kwargs,
+        "seed": spec.config.seed,
+        "n_episodes": spec.demo_episodes,
+    }
+    if path.is_file():
+        try:
+            if read_demo_metadata(path).get("recorded_for") == recorded_for:
+                return load_demos(path)
+        except ValueError:
+            pass  # a file cut short or from elsewhere: record afresh
+    demos = default_demos(spec.env_id, spec.env_kwargs, spec.config.seed, spec.demo_episodes)
+    if isinstance(demos, EpisodeBatch):
+        save_demos(path, demos, metadata={"recorded_for": recorded_for})
+    return demos
 
 
 def _status(
