@@ -77,6 +77,19 @@ seeds() {  # seeds "SEED ..." SWEEP_FILE [EVALUATE_RUNS_OPTION ...] -- [--only F
   done
 }
 
+selected_solves_more() {  # selected_solves_more RUN_DIR RATE: its selected policy beat RATE on the 100 fresh episodes
+  "$python" - "$1" "$2" <<'PY'
+import json, sys
+from pathlib import Path
+
+path = Path(sys.argv[1]) / "evaluations.json"
+entries = json.loads(path.read_text()) if path.is_file() else []
+rates = [e["success_rate"] for e in entries
+         if e["policy"] == "selected_policy.pt" and e["seed"] == 500 and e["action_noise"] == 0.0]
+sys.exit(0 if rates and rates[-1] > float(sys.argv[2]) else 1)
+PY
+}
+
 each_seed() {  # each_seed SWEEP_FILE ...: seeds 0, 1 and 2 (every sweep file here has those three)
   seeds "0 1 2" "$@"
 }
@@ -137,7 +150,12 @@ main() {
   seeds "0 1" experiments/exploration-v2.toml "${headline[@]}" -- --only task=diagonal-fold
   # 7. More demonstrations: SidewaysFold-v2 with 100 instead of the paper's 20, whose training episodes add
   #    few swings of their own (docs/results-v2.md); seed 0 first, the others if it helps.
+  #    The rule, set before seed 0 had finished: seeds 1 and 2 follow if seed 0's selected policy solves
+  #    more of the 100 fresh episodes than the paper's configuration's seed 0 (0.77).
   seeds "0" experiments/demos-v2.toml "${headline[@]}" -- --only task=sideways-fold
+  if dry_run || selected_solves_more results/sweeps/demos-v2/sideways-fold/ddpg-demo-her/p8/s0 0.77; then
+    seeds "1 2" experiments/demos-v2.toml "${headline[@]}" -- --only task=sideways-fold
+  fi
   # 8. The v2 ablation's other methods.
   each_run experiments/ablation-v2.toml --
   # 9. The v2 observation study (4 and 12 points; its 8-point runs are the ablation's).
