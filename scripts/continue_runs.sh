@@ -79,14 +79,12 @@ seeds() {  # seeds "SEED ..." SWEEP_FILE [EVALUATE_RUNS_OPTION ...] -- [--only F
 
 selected_solves_more() {  # selected_solves_more RUN_DIR RATE: its selected policy beat RATE on the 100 fresh episodes
   "$python" - "$1" "$2" <<'PY'
-import json, sys
-from pathlib import Path
+import sys
 
-path = Path(sys.argv[1]) / "evaluations.json"
-entries = json.loads(path.read_text()) if path.is_file() else []
-rates = [e["success_rate"] for e in entries
-         if e["policy"] == "selected_policy.pt" and e["seed"] == 500 and e["action_noise"] == 0.0]
-sys.exit(0 if rates and rates[-1] > float(sys.argv[2]) else 1)
+from dynacloth.training.evaluation_log import policy_evaluation
+
+entry = policy_evaluation(sys.argv[1], "selected_policy.pt")  # noise-free, on the most episodes
+sys.exit(0 if entry and entry["seed"] == 500 and entry["success_rate"] > float(sys.argv[2]) else 1)
 PY
 }
 
