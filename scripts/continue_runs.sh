@@ -154,6 +154,13 @@ main() {
   if dry_run || selected_solves_more results/sweeps/demos-v2/sideways-fold/ddpg-demo-her/p8/s0 0.77; then
     seeds "1 2" experiments/demos-v2.toml "${headline[@]}" -- --only task=sideways-fold
   fi
+  # 7b. DiagonalFold-v2 with 100 demonstrations, after SidewaysFold-v2's seed 0 gained from them (0.91
+  #     against 0.77). The rule, set before it started: seeds 1 and 2 follow if seed 0's selected policy
+  #     solves more of the 100 fresh episodes than the paper's configuration's seed 0 (0.89).
+  seeds "0" experiments/demos-v2.toml "${headline[@]}" -- --only task=diagonal-fold
+  if dry_run || selected_solves_more results/sweeps/demos-v2/diagonal-fold/ddpg-demo-her/p8/s0 0.89; then
+    seeds "1 2" experiments/demos-v2.toml "${headline[@]}" -- --only task=diagonal-fold
+  fi
   # 8. The v2 ablation's other methods.
   each_run experiments/ablation-v2.toml --
   # 9. The v2 observation study (4 and 12 points; its 8-point runs are the ablation's).
