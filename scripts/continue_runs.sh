@@ -88,6 +88,13 @@ sys.exit(0 if entry and entry["seed"] == 500 and entry["success_rate"] > float(s
 PY
 }
 
+more_demos() {  # more_demos TASK RATE: demos-v2 seed 0 of TASK, then seeds 1 and 2 if its selected policy beat RATE
+  seeds "0" experiments/demos-v2.toml "${headline[@]}" -- --only "task=$1"
+  if dry_run || selected_solves_more "results/sweeps/demos-v2/$1/ddpg-demo-her/p8/s0" "$2"; then
+    seeds "1 2" experiments/demos-v2.toml "${headline[@]}" -- --only "task=$1"
+  fi
+}
+
 each_seed() {  # each_seed SWEEP_FILE ...: seeds 0, 1 and 2 (every sweep file here has those three)
   seeds "0 1 2" "$@"
 }
@@ -150,17 +157,11 @@ main() {
   #    few swings of their own (docs/results-v2.md); seed 0 first, the others if it helps.
   #    The rule, set before seed 0 had finished: seeds 1 and 2 follow if seed 0's selected policy solves
   #    more of the 100 fresh episodes than the paper's configuration's seed 0 (0.77).
-  seeds "0" experiments/demos-v2.toml "${headline[@]}" -- --only task=sideways-fold
-  if dry_run || selected_solves_more results/sweeps/demos-v2/sideways-fold/ddpg-demo-her/p8/s0 0.77; then
-    seeds "1 2" experiments/demos-v2.toml "${headline[@]}" -- --only task=sideways-fold
-  fi
+  more_demos sideways-fold 0.77
   # 7b. DiagonalFold-v2 with 100 demonstrations, after SidewaysFold-v2's seed 0 gained from them (0.91
   #     against 0.77). The rule, set before it started: seeds 1 and 2 follow if seed 0's selected policy
   #     solves more of the 100 fresh episodes than the paper's configuration's seed 0 (0.89).
-  seeds "0" experiments/demos-v2.toml "${headline[@]}" -- --only task=diagonal-fold
-  if dry_run || selected_solves_more results/sweeps/demos-v2/diagonal-fold/ddpg-demo-her/p8/s0 0.89; then
-    seeds "1 2" experiments/demos-v2.toml "${headline[@]}" -- --only task=diagonal-fold
-  fi
+  more_demos diagonal-fold 0.89
   # 8. The v2 ablation's other methods.
   each_run experiments/ablation-v2.toml --
   # 9. The v2 observation study (4 and 12 points; its 8-point runs are the ablation's).
