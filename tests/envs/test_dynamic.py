@@ -4,7 +4,8 @@ The static task is the control: the same kind of slow carry solves Diagonal Fold
 the corner that should stay, and the 0.5 m/s demonstrator's carry is the control). The full success
 rates over 20 seeds come from ``python scripts/check_dynamic.py`` (see the README). Every claim is
 checked on each distinct environment of v1 and v2; v0's own reference swings keep their checks on v0 in
-the default run, and its other checks (frozen since v1) are slow tests (``-m slow``).
+the default run, and its other checks (frozen since v1) are slow tests (``-m slow``). The default run plays
+each claim on seed 0; seed 1 replays them all as slow tests (an episode costs seconds of cloth simulation).
 """
 
 from __future__ import annotations
@@ -16,7 +17,7 @@ import pytest
 from dynacloth.demos import motions
 from dynacloth.envs import task_entry
 
-SEEDS = (0, 1)
+SEEDS = (0, pytest.param(1, marks=pytest.mark.slow))
 VERSIONS = ("v0", "v1", "v2")
 """Every version of the suite; a task a version did not change is played at its newest before it."""
 

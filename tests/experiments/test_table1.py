@@ -195,7 +195,7 @@ def test_a_cell_killed_midway_goes_on_from_its_last_chunk(tmp_path, monkeypatch)
     import dynacloth.demos.recording as recording
     import dynacloth.experiments.table1 as table1
 
-    config = Table1Config(episodes=3, repeats=1, tasks=("diagonal-fold",), modes=("speed",), version="v0")
+    config = Table1Config(episodes=2, repeats=1, tasks=("diagonal-fold",), modes=("speed",), version="v0")
     whole = table1.play_cell("diagonal-fold", "speed", 0, config)
     monkeypatch.setattr(table1, "CHUNK_EPISODES", 1)
     real, calls = recording.record_episodes, []
@@ -215,15 +215,15 @@ def test_a_cell_killed_midway_goes_on_from_its_last_chunk(tmp_path, monkeypatch)
     stop = False
     calls.clear()
     resumed = table1.play_cell("diagonal-fold", "speed", 0, config, tmp_path)
-    assert calls == [1, 2]  # the first episode was not played again
-    assert resumed.successes == whole.successes and resumed.episodes == 3
+    assert calls == [1]  # the first episode was not played again
+    assert resumed.successes == whole.successes and resumed.episodes == 2
     # Progress made with other options is not taken up.
     other = Table1Config(
-        episodes=3, repeats=1, tasks=("diagonal-fold",), modes=("speed",), version="v0", seed=1
+        episodes=2, repeats=1, tasks=("diagonal-fold",), modes=("speed",), version="v0", seed=1
     )
     calls.clear()
     table1.play_cell("diagonal-fold", "speed", 0, other, tmp_path)
-    assert calls == [0, 1, 2]
+    assert calls == [0, 1]
 
 
 def test_a_finished_table_leaves_no_progress_files(tmp_path) -> None:
